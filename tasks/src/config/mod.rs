@@ -1,0 +1,101 @@
+//! One typed schema for all of halo, loaded from layered TOML profiles.
+//!
+//! Every section has defaults that reproduce HALO's (REFERENCE.md); a profile in `config/`
+//! overrides only what it names. Loading checks everything once and reports every problem
+//! with the file and dotted key that caused it; unknown keys are errors, with a suggestion.
+
+mod camera;
+mod check;
+mod layers;
+mod link;
+mod mapping;
+mod mission;
+mod perception;
+mod planner;
+mod runtime;
+mod sim;
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+pub use camera::CameraConfig;
+pub use check::{Checker, Validate};
+pub use link::{CommandMode, FailsafeAction, LinkConfig, SigningConfig};
+pub use mapping::{FeatureStorage, FrontierConfig, GeometrySource, KernelBackend, MappingConfig};
+pub use mission::{MissionConfig, TaskConfig, TerminationKind};
+pub use perception::{PerceptionConfig, RelevancyConfig, TextEncoderConfig};
+pub use planner::{PLANNERS, PlannerConfig};
+pub use runtime::{DemoConfig, DemoTask, RuntimeSection, SystemQueues, SystemTasks};
+pub use sim::{GpsNoiseConfig, ImuNoiseConfig, SimConfig, SimImageEncoderConfig, WORLDS};
+
+use crate::ConfigError;
+
+/// The whole configuration of a halo run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HaloConfig {
+    pub runtime: RuntimeSection,
+    pub camera: CameraConfig,
+    pub vehicle: VehicleConfig,
+    pub perception: PerceptionConfig,
+    pub mapping: MappingConfig,
+    pub planner: PlannerConfig,
+    pub mission: MissionConfig,
+    pub sim: SimConfig,
+    pub link: LinkConfig,
+}
+
+pub use vehicle::VehicleConfig;
+mod vehicle;
+
+impl Validate for HaloConfig {
+    fn validate(&self, check: &mut Checker) {
+        check.section("runtime", &self.runtime);
+        check.section("camera", &self.camera);
+        check.section("vehicle", &self.vehicle);
+        check.section("perception", &self.perception);
+        check.section("mapping", &self.mapping);
+        check.section("planner", &self.planner);
+        check.section("mission", &self.mission);
+        check.section("sim", &self.sim);
+        check.section("link", &self.link);
+        if self.link.max_altitude_m < self.vehicle.altitude_m
+            || self.link.min_altitude_m > self.vehicle.altitude_m
+        {
+            check.fail(
+                "vehicle.altitude_m",
+                format!(
+                    "expected metres inside the link's altitude band [{}, {}], got {}",
+                    self.link.min_altitude_m, self.link.max_altitude_m, self.vehicle.altitude_m
+                ),
+            );
+        }
+    }
+}
+
+impl HaloConfig {
+    /// The defaults layered with each file in order (later files win), checked.
+    pub fn load(files: &[impl AsRef<Path>]) -> Result<Self, ConfigError> {
+        let mut stack = layers::LayerStack::default();
+        for file in files {
+            stack.push_file(file.as_ref());
+        }
+        stack.resolve()
+    }
+
+    /// The defaults layered with in-memory TOML documents `(label, text)`, checked.
+    pub fn from_layers(documents: &[(&str, &str)]) -> Result<Self, ConfigError> {
+        let mut stack = layers::LayerStack::default();
+        for (label, text) in documents {
+            stack.push_text(label, text);
+        }
+        stack.resolve()
+    }
+
+    /// The effective config as TOML, for `halo config check` and run reports.
+    pub fn to_toml(&self) -> String {
+        // Serialising plain data structs cannot fail; an error here is a schema bug.
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
+    }
+}

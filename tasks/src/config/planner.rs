@@ -1,0 +1,80 @@
+use serde::{Deserialize, Serialize};
+
+use super::check::{Checker, Validate};
+
+/// HALO's hierarchical planner (REFERENCE.md) and the ATSP solver under it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// Planner by name: `halo`, or a baseline (`coverage`, `frontier`, `fuel`, `vlfm`).
+    pub name: String,
+    pub region_size_m: f64,
+    /// Relevancy below this is zeroed before a region's utility (its mean) is taken.
+    pub utility_floor: f64,
+    /// A region without frontiers is an exploitation target when its max relevancy reaches this.
+    pub exploit_threshold: f64,
+    /// Frontiers whose mean relevancy exceeds this are kept for the local tour (all if none).
+    pub frontier_relevancy: f64,
+    /// Frontiers closer than this to the vehicle are skipped.
+    pub frontier_min_distance_m: f64,
+    pub global_replan_m: f64,
+    pub local_replan_m: f64,
+    pub global_rate_hz: f64,
+    /// Held-Karp up to this many nodes; a heuristic above.
+    pub atsp_exact_max_nodes: u32,
+    /// Deterministic improvement budget of the heuristic ATSP.
+    pub atsp_heuristic_iterations: u32,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            name: "halo".to_owned(),
+            region_size_m: 25.0,
+            utility_floor: 0.3,
+            exploit_threshold: 0.8,
+            frontier_relevancy: 0.15,
+            frontier_min_distance_m: 2.0,
+            global_replan_m: 5.0,
+            local_replan_m: 2.0,
+            global_rate_hz: 1.0,
+            atsp_exact_max_nodes: 12,
+            atsp_heuristic_iterations: 2000,
+        }
+    }
+}
+
+pub const PLANNERS: [&str; 5] = ["halo", "coverage", "frontier", "fuel", "vlfm"];
+
+impl Validate for PlannerConfig {
+    fn validate(&self, check: &mut Checker) {
+        if !PLANNERS.contains(&self.name.as_str()) {
+            check.fail(
+                "name",
+                format!("expected one of {PLANNERS:?}, got {:?}", self.name),
+            );
+        }
+        check.positive("region_size_m", self.region_size_m, "metres");
+        check.within("utility_floor", self.utility_floor, 0.0, 1.0, "a relevancy");
+        check.within("exploit_threshold", self.exploit_threshold, 0.0, 1.0, "a relevancy");
+        check.within("frontier_relevancy", self.frontier_relevancy, 0.0, 1.0, "a relevancy");
+        check.non_negative("frontier_min_distance_m", self.frontier_min_distance_m, "metres");
+        check.positive("global_replan_m", self.global_replan_m, "metres");
+        check.positive("local_replan_m", self.local_replan_m, "metres");
+        check.positive("global_rate_hz", self.global_rate_hz, "Hz");
+        if !(2..=16).contains(&self.atsp_exact_max_nodes) {
+            check.fail(
+                "atsp_exact_max_nodes",
+                format!(
+                    "expected 2..=16 nodes (Held-Karp memory grows as 2^n), got {}",
+                    self.atsp_exact_max_nodes
+                ),
+            );
+        }
+        check.at_least_one(
+            "atsp_heuristic_iterations",
+            u64::from(self.atsp_heuristic_iterations),
+            "iterations",
+        );
+    }
+}

@@ -1,0 +1,145 @@
+use serde::{Deserialize, Serialize};
+
+use super::check::{Checker, Validate};
+
+/// The simulator: which world, its seed, and how the sensors err.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimConfig {
+    /// `polycity` or `forest`.
+    pub world: String,
+    pub seed: u64,
+    /// Where the vehicle starts, in world metres (x east, y north); `None` = the world's default.
+    pub start_xy_m: Option<[f64; 2]>,
+    pub gps: GpsNoiseConfig,
+    pub imu: ImuNoiseConfig,
+    pub image_encoder: SimImageEncoderConfig,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            world: "polycity".to_owned(),
+            seed: 0,
+            start_xy_m: None,
+            gps: GpsNoiseConfig::default(),
+            imu: ImuNoiseConfig::default(),
+            image_encoder: SimImageEncoderConfig::default(),
+        }
+    }
+}
+
+pub const WORLDS: [&str; 2] = ["polycity", "forest"];
+
+impl Validate for SimConfig {
+    fn validate(&self, check: &mut Checker) {
+        if !WORLDS.contains(&self.world.as_str()) {
+            check.fail(
+                "world",
+                format!("expected one of {WORLDS:?}, got {:?}", self.world),
+            );
+        }
+        if let Some([x, y]) = self.start_xy_m
+            && !(x.is_finite() && y.is_finite())
+        {
+            check.fail("start_xy_m", format!("expected finite metres, got [{x}, {y}]"));
+        }
+        check.section("gps", &self.gps);
+        check.section("imu", &self.imu);
+        check.section("image_encoder", &self.image_encoder);
+    }
+}
+
+/// GPS errors: white noise, a slowly wandering bias, dropouts and gross outliers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GpsNoiseConfig {
+    pub rate_hz: f64,
+    pub horizontal_sigma_m: f64,
+    pub vertical_sigma_m: f64,
+    /// Random-walk strength of the bias, metres per sqrt(second).
+    pub bias_walk_m_per_sqrt_s: f64,
+    /// Probability that a fix is missing.
+    pub dropout_probability: f64,
+    /// Probability that a fix is a gross outlier.
+    pub outlier_probability: f64,
+    pub outlier_sigma_m: f64,
+}
+
+impl Default for GpsNoiseConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 5.0,
+            horizontal_sigma_m: 1.5,
+            vertical_sigma_m: 3.0,
+            bias_walk_m_per_sqrt_s: 0.02,
+            dropout_probability: 0.0,
+            outlier_probability: 0.0,
+            outlier_sigma_m: 30.0,
+        }
+    }
+}
+
+impl Validate for GpsNoiseConfig {
+    fn validate(&self, check: &mut Checker) {
+        check.positive("rate_hz", self.rate_hz, "Hz");
+        check.non_negative("horizontal_sigma_m", self.horizontal_sigma_m, "metres");
+        check.non_negative("vertical_sigma_m", self.vertical_sigma_m, "metres");
+        check.non_negative(
+            "bias_walk_m_per_sqrt_s",
+            self.bias_walk_m_per_sqrt_s,
+            "m/sqrt(s)",
+        );
+        check.within("dropout_probability", self.dropout_probability, 0.0, 1.0, "a probability");
+        check.within("outlier_probability", self.outlier_probability, 0.0, 1.0, "a probability");
+        check.non_negative("outlier_sigma_m", self.outlier_sigma_m, "metres");
+    }
+}
+
+/// Attitude noise of the IMU.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ImuNoiseConfig {
+    pub attitude_sigma_deg: f64,
+}
+
+impl Default for ImuNoiseConfig {
+    fn default() -> Self {
+        Self {
+            attitude_sigma_deg: 0.1,
+        }
+    }
+}
+
+impl Validate for ImuNoiseConfig {
+    fn validate(&self, check: &mut Checker) {
+        check.non_negative("attitude_sigma_deg", self.attitude_sigma_deg, "degrees");
+    }
+}
+
+/// The simulated dense image encoder: caption embeddings pooled over patches, blurred across
+/// neighbouring patches and noised, so the planner sees features as imperfect as a real model's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimImageEncoderConfig {
+    /// Weight of the 8 neighbouring patches' mean mixed into each patch, in [0, 1].
+    pub neighbour_mix: f64,
+    /// Standard deviation of the Gaussian noise added per channel before re-normalising.
+    pub noise_sigma: f64,
+}
+
+impl Default for SimImageEncoderConfig {
+    fn default() -> Self {
+        Self {
+            neighbour_mix: 0.3,
+            noise_sigma: 0.02,
+        }
+    }
+}
+
+impl Validate for SimImageEncoderConfig {
+    fn validate(&self, check: &mut Checker) {
+        check.within("neighbour_mix", self.neighbour_mix, 0.0, 1.0, "a fraction");
+        check.non_negative("noise_sigma", self.noise_sigma, "a standard deviation");
+    }
+}
