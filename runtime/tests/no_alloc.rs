@@ -73,6 +73,8 @@ fn steady_state_dispatch_allocates_nothing() {
                 if let Some(p) = pose.latest(job.start_ns()) {
                     total += p.value[0] as f32;
                 }
+                // Keeps the consuming work from being optimised away.
+                std::hint::black_box(total);
             },
         )
         .unwrap();

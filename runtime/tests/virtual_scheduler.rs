@@ -167,7 +167,7 @@ fn deadline_misses_are_counted_exactly() {
             spec("lumpy", 10.0, Some(5.0), OverrunPolicy::Skip),
             move |job: &mut JobContext<'_>| {
                 // Every 4th job takes 7 ms (past its 5 ms deadline, before the next release).
-                let ms = if jobs % 4 == 0 { 7 } else { 1 };
+                let ms = if jobs.is_multiple_of(4) { 7 } else { 1 };
                 jobs += 1;
                 job.set_modelled_exec_ns(ms * MS);
             },

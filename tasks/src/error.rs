@@ -12,6 +12,12 @@ pub enum Error {
     /// A model loaded but running it failed.
     #[error("inference in {model}: {reason}")]
     Inference { model: String, reason: String },
+    /// A map kernel rejected its input or failed on every backend.
+    #[error("map kernel: {0}")]
+    Kernel(#[from] halo_kernels::KernelError),
+    /// The planner was given something it cannot plan over.
+    #[error("planner: {0}")]
+    Planner(String),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,

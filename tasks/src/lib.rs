@@ -3,9 +3,15 @@
 //!
 //! - [`config`]: one serde schema for the whole system, layered TOML profiles, validation.
 //! - [`perception`]: the model traits (text, image, depth/pose) and their tract backends.
+//! - [`mapping`]: known grid, tiled feature grid, relevancy grid, incremental frontiers.
+//! - [`planning`]: the [`planning::Planner`] trait, HALO's hierarchical planner, the ATSP solver.
+//! - [`mission`]: task queue and termination.
 
 pub mod config;
 mod error;
+pub mod mapping;
+pub mod mission;
 pub mod perception;
+pub mod planning;
 
 pub use error::{ConfigError, ConfigProblem, Error};

@@ -57,7 +57,13 @@ impl Validate for CameraConfig {
         check.positive("fx_px", self.fx_px, "pixels");
         check.positive("fy_px", self.fy_px, "pixels");
         check.within("cx_px", self.cx_px, 0.0, f64::from(self.width_px), "pixels");
-        check.within("cy_px", self.cy_px, 0.0, f64::from(self.height_px), "pixels");
+        check.within(
+            "cy_px",
+            self.cy_px,
+            0.0,
+            f64::from(self.height_px),
+            "pixels",
+        );
         check.within("pitch_down_deg", self.pitch_down_deg, 0.0, 90.0, "degrees");
         check.positive("max_range_m", self.max_range_m, "metres");
     }

@@ -2,8 +2,6 @@
 
 use std::path::Path;
 
-
-
 use super::HaloConfig;
 use super::check::{Checker, Validate};
 use crate::{ConfigError, ConfigProblem};
@@ -61,8 +59,8 @@ impl LayerStack {
         for (_, table) in &self.layers {
             merge(&mut merged, table);
         }
-        let config = deserialize("<merged>", toml::Value::Table(merged))
-            .map_err(|problem| ConfigError {
+        let config =
+            deserialize("<merged>", toml::Value::Table(merged)).map_err(|problem| ConfigError {
                 problems: vec![problem],
             })?;
         let mut check = Checker::default();
@@ -159,3 +157,129 @@ fn with_suggestion(message: &str) -> String {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn problems(documents: &[(&str, &str)]) -> Vec<ConfigProblem> {
+        match HaloConfig::from_layers(documents) {
+            Ok(_) => Vec::new(),
+            Err(e) => e.problems,
+        }
+    }
+
+    #[test]
+    fn defaults_are_valid_and_reproduce_halo() {
+        let config = HaloConfig::from_layers(&[]).expect("defaults must validate");
+        assert_eq!(config.planner.region_size_m, 25.0);
+        assert_eq!(config.mapping.ema_alpha, 0.1);
+        assert_eq!(config.perception.relevancy.temperature, 100.0);
+        assert_eq!(config.camera.fx_px, 415.69);
+    }
+
+    #[test]
+    fn a_misspelt_key_names_file_key_and_suggestion() {
+        let found = problems(&[("config/sim.toml", "[planner]\nregon_size_m = 20\n")]);
+        assert_eq!(found.len(), 1, "{found:?}");
+        let text = found[0].to_string();
+        assert!(text.starts_with("config/sim.toml: planner"), "{text}");
+        assert!(text.contains("unknown field `regon_size_m`"), "{text}");
+        assert!(text.contains("did you mean `region_size_m`?"), "{text}");
+    }
+
+    #[test]
+    fn an_unknown_section_is_an_error() {
+        let found = problems(&[("a.toml", "[planer]\nname = \"halo\"\n")]);
+        assert!(
+            found[0].message.contains("did you mean `planner`?"),
+            "{found:?}"
+        );
+    }
+
+    #[test]
+    fn a_wrong_type_names_the_key() {
+        let found = problems(&[("a.toml", "[vehicle]\naltitude_m = \"high\"\n")]);
+        assert_eq!(found[0].key, "vehicle.altitude_m", "{found:?}");
+        assert!(found[0].message.contains("expected"), "{found:?}");
+    }
+
+    #[test]
+    fn a_bad_value_is_blamed_on_the_layer_that_set_it() {
+        let found = problems(&[
+            ("base.toml", "[planner]\nregion_size_m = -3\n"),
+            ("top.toml", "[vehicle]\nmax_speed_mps = 3\n"),
+        ]);
+        assert_eq!(
+            found,
+            vec![ConfigProblem {
+                file: "base.toml".into(),
+                key: "planner.region_size_m".into(),
+                message: "expected metres > 0, got -3".into(),
+            }]
+        );
+    }
+
+    #[test]
+    fn later_layers_win_and_tables_merge() {
+        let config = HaloConfig::from_layers(&[
+            ("a.toml", "[planner]\nregion_size_m = 30\nname = \"fuel\"\n"),
+            ("b.toml", "[planner]\nregion_size_m = 20\n"),
+        ])
+        .expect("valid");
+        assert_eq!(config.planner.region_size_m, 20.0);
+        assert_eq!(config.planner.name, "fuel");
+        assert_eq!(config.planner.utility_floor, 0.3);
+    }
+
+    #[test]
+    fn an_unknown_enum_value_gets_a_suggestion() {
+        let found = problems(&[("a.toml", "[mapping]\nbackend = \"gpuu\"\n")]);
+        assert_eq!(found[0].key, "mapping.backend");
+        assert!(
+            found[0].message.contains("did you mean `gpu`?"),
+            "{found:?}"
+        );
+    }
+
+    #[test]
+    fn broken_toml_names_the_file() {
+        let found = problems(&[("broken.toml", "[planner\n")]);
+        assert_eq!(found[0].file, "broken.toml");
+        assert!(found[0].message.starts_with("not valid TOML"), "{found:?}");
+    }
+
+    #[test]
+    fn a_missing_file_is_reported_not_panicked() {
+        let err = HaloConfig::load(&["/nonexistent/halo.toml"]).expect_err("missing");
+        assert!(
+            err.to_string()
+                .contains("/nonexistent/halo.toml: cannot read"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn every_problem_is_reported_at_once() {
+        let found = problems(&[(
+            "a.toml",
+            "[planner]\nregion_size_m = 0\n[vehicle]\nmax_speed_mps = nan\n[runtime.tasks.fuse]\nperiod_ms = -1\n",
+        )]);
+        let keys: Vec<&str> = found.iter().map(|p| p.key.as_str()).collect();
+        assert_eq!(
+            keys,
+            vec![
+                "runtime.tasks.fuse.period_ms",
+                "vehicle.max_speed_mps",
+                "planner.region_size_m"
+            ]
+        );
+    }
+
+    #[test]
+    fn the_effective_config_round_trips_through_toml() {
+        let config = HaloConfig::default();
+        let again =
+            HaloConfig::from_layers(&[("effective.toml", &config.to_toml())]).expect("valid");
+        assert_eq!(config, again);
+    }
+}

@@ -67,7 +67,13 @@ impl Default for MappingConfig {
 impl Validate for MappingConfig {
     fn validate(&self, check: &mut Checker) {
         check.positive("cell_size_m", self.cell_size_m, "metres");
-        check.within("ema_alpha", self.ema_alpha, f64::MIN_POSITIVE, 1.0, "a weight");
+        check.within(
+            "ema_alpha",
+            self.ema_alpha,
+            f64::MIN_POSITIVE,
+            1.0,
+            "a weight",
+        );
         check.at_least_one("tile_cells", u64::from(self.tile_cells), "cells");
         check.positive("frame_rate_hz", self.frame_rate_hz, "Hz");
         check.non_negative("min_motion_m", self.min_motion_m, "metres");
@@ -100,7 +106,11 @@ impl Default for FrontierConfig {
 
 impl Validate for FrontierConfig {
     fn validate(&self, check: &mut Checker) {
-        check.at_least_one("min_cluster_cells", u64::from(self.min_cluster_cells), "cells");
+        check.at_least_one(
+            "min_cluster_cells",
+            u64::from(self.min_cluster_cells),
+            "cells",
+        );
         check.positive("split_radius_m", self.split_radius_m, "metres");
         check.non_negative("clear_radius_m", self.clear_radius_m, "metres");
     }

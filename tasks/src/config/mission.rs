@@ -61,7 +61,10 @@ impl Validate for MissionConfig {
         }
         for (i, task) in self.tasks.iter().enumerate() {
             if task.text.trim().is_empty() {
-                check.fail(&format!("tasks[{i}].text"), "expected words, got an empty string");
+                check.fail(
+                    &format!("tasks[{i}].text"),
+                    "expected words, got an empty string",
+                );
             }
             if self.termination == TerminationKind::Oracle && task.goals.is_empty() {
                 check.fail(
@@ -71,8 +74,18 @@ impl Validate for MissionConfig {
             }
         }
         check.positive("goal_radius_m", self.goal_radius_m, "metres");
-        check.within("relevancy_threshold", self.relevancy_threshold, 0.0, 1.0, "a relevancy");
-        check.at_least_one("relevancy_frames", u64::from(self.relevancy_frames), "frames");
+        check.within(
+            "relevancy_threshold",
+            self.relevancy_threshold,
+            0.0,
+            1.0,
+            "a relevancy",
+        );
+        check.at_least_one(
+            "relevancy_frames",
+            u64::from(self.relevancy_frames),
+            "frames",
+        );
         check.positive("time_limit_s", self.time_limit_s, "seconds");
     }
 }

@@ -84,6 +84,23 @@ impl HaloConfig {
         stack.resolve()
     }
 
+    /// The defaults, a built-in profile, files, then in-memory overrides (e.g. from flags).
+    pub fn load_with_overrides(
+        profile: (&str, &str),
+        files: &[impl AsRef<Path>],
+        overrides: &[(&str, &str)],
+    ) -> Result<Self, ConfigError> {
+        let mut stack = layers::LayerStack::default();
+        stack.push_text(profile.0, profile.1);
+        for file in files {
+            stack.push_file(file.as_ref());
+        }
+        for (label, text) in overrides {
+            stack.push_text(label, text);
+        }
+        stack.resolve()
+    }
+
     /// The defaults layered with in-memory TOML documents `(label, text)`, checked.
     pub fn from_layers(documents: &[(&str, &str)]) -> Result<Self, ConfigError> {
         let mut stack = layers::LayerStack::default();

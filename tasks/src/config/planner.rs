@@ -39,7 +39,7 @@ impl Default for PlannerConfig {
             local_replan_m: 2.0,
             global_rate_hz: 1.0,
             atsp_exact_max_nodes: 12,
-            atsp_heuristic_iterations: 2000,
+            atsp_heuristic_iterations: 100_000,
         }
     }
 }
@@ -56,9 +56,25 @@ impl Validate for PlannerConfig {
         }
         check.positive("region_size_m", self.region_size_m, "metres");
         check.within("utility_floor", self.utility_floor, 0.0, 1.0, "a relevancy");
-        check.within("exploit_threshold", self.exploit_threshold, 0.0, 1.0, "a relevancy");
-        check.within("frontier_relevancy", self.frontier_relevancy, 0.0, 1.0, "a relevancy");
-        check.non_negative("frontier_min_distance_m", self.frontier_min_distance_m, "metres");
+        check.within(
+            "exploit_threshold",
+            self.exploit_threshold,
+            0.0,
+            1.0,
+            "a relevancy",
+        );
+        check.within(
+            "frontier_relevancy",
+            self.frontier_relevancy,
+            0.0,
+            1.0,
+            "a relevancy",
+        );
+        check.non_negative(
+            "frontier_min_distance_m",
+            self.frontier_min_distance_m,
+            "metres",
+        );
         check.positive("global_replan_m", self.global_replan_m, "metres");
         check.positive("local_replan_m", self.local_replan_m, "metres");
         check.positive("global_rate_hz", self.global_rate_hz, "Hz");

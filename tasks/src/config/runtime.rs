@@ -226,10 +226,17 @@ impl Validate for DemoConfig {
             let key = format!("tasks[{i}]");
             check.section(&key, &task.timing);
             if task.timing.period_ms == 0.0 {
-                check.fail(&format!("{key}.period_ms"), "demo tasks are periodic: expected > 0");
+                check.fail(
+                    &format!("{key}.period_ms"),
+                    "demo tasks are periodic: expected > 0",
+                );
             }
             check.non_negative(&format!("{key}.work_ms"), task.work_ms, "milliseconds");
-            check.positive(&format!("{key}.spike_factor"), task.spike_factor, "a factor");
+            check.positive(
+                &format!("{key}.spike_factor"),
+                task.spike_factor,
+                "a factor",
+            );
         }
     }
 }

@@ -42,7 +42,10 @@ impl Validate for SimConfig {
         if let Some([x, y]) = self.start_xy_m
             && !(x.is_finite() && y.is_finite())
         {
-            check.fail("start_xy_m", format!("expected finite metres, got [{x}, {y}]"));
+            check.fail(
+                "start_xy_m",
+                format!("expected finite metres, got [{x}, {y}]"),
+            );
         }
         check.section("gps", &self.gps);
         check.section("imu", &self.imu);
@@ -90,8 +93,20 @@ impl Validate for GpsNoiseConfig {
             self.bias_walk_m_per_sqrt_s,
             "m/sqrt(s)",
         );
-        check.within("dropout_probability", self.dropout_probability, 0.0, 1.0, "a probability");
-        check.within("outlier_probability", self.outlier_probability, 0.0, 1.0, "a probability");
+        check.within(
+            "dropout_probability",
+            self.dropout_probability,
+            0.0,
+            1.0,
+            "a probability",
+        );
+        check.within(
+            "outlier_probability",
+            self.outlier_probability,
+            0.0,
+            1.0,
+            "a probability",
+        );
         check.non_negative("outlier_sigma_m", self.outlier_sigma_m, "metres");
     }
 }

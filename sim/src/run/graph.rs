@@ -1,0 +1,263 @@
+//! The mission's task graph: each box of DESIGN.md's data flow as a runtime task with the
+//! timing from config, sharing one [`MissionState`].
+
+use std::sync::{Arc, Mutex, MutexGuard};
+
+use halo_runtime::{JobContext, Queue, TaskGraph, Trigger, ms_to_ns};
+use halo_tasks::config::HaloConfig;
+use halo_tasks::perception::PatchFeatures;
+
+use super::state::{CapturedFrame, MissionState, Observation};
+use crate::SimError;
+use crate::image_encoder::SimImageEncoder;
+
+/// Progress shown while a mission runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Progress {
+    pub sim_time_s: f64,
+    pub distance_m: f64,
+    pub explored_m2: f64,
+    pub task: Option<String>,
+    pub region: Option<(u32, u32, &'static str)>,
+    pub route_len: usize,
+    pub frontier_clusters: usize,
+}
+
+pub type ProgressSink = Box<dyn FnMut(&Progress) + Send>;
+
+/// The first error any task hit; the run stops on it.
+pub type ErrorSlot = Arc<Mutex<Option<SimError>>>;
+
+fn lock(state: &Arc<Mutex<MissionState>>) -> MutexGuard<'_, MissionState> {
+    // A panicking task already aborted the run; the state is still the best record of it.
+    state
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Runs `body`; an error is kept and stops the run; a finished mission stops it too.
+fn guarded(
+    state: &Arc<Mutex<MissionState>>,
+    errors: &ErrorSlot,
+    ctx: &mut JobContext<'_>,
+    body: impl FnOnce(&mut MissionState, &mut JobContext<'_>) -> Result<(), SimError>,
+) {
+    let mut s = lock(state);
+    if let Err(e) = body(&mut s, ctx) {
+        let mut slot = errors
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        slot.get_or_insert(e);
+        ctx.request_stop("a task failed");
+    }
+    if let Some(reason) = &s.finished {
+        ctx.request_stop(reason.clone());
+    }
+}
+
+pub fn build(
+    config: &HaloConfig,
+    state: &Arc<Mutex<MissionState>>,
+    mut encoder: SimImageEncoder,
+    errors: &ErrorSlot,
+    mut progress: ProgressSink,
+) -> Result<TaskGraph, SimError> {
+    let rt = &config.runtime;
+    let t = &rt.tasks;
+    let spec = |name: &str, timing: &halo_runtime::TaskTiming| timing.to_spec(name);
+    let mut graph = TaskGraph::new(rt.consecutive_miss_limit, rt.on_consecutive_misses);
+
+    let perceive_trigger = Trigger::new();
+    let fuse_trigger = Trigger::new();
+    let frontier_trigger = Trigger::new();
+    let relevance_trigger = Trigger::new();
+    let local_trigger = Trigger::new();
+    let frames: Queue<Arc<CapturedFrame>> =
+        Queue::triggering("frames", &rt.queues.frames, &perceive_trigger);
+    let observations: Queue<Arc<Observation>> =
+        Queue::triggering("observations", &rt.queues.observations, &fuse_trigger);
+    graph.watch_queue(&frames);
+    graph.watch_queue(&observations);
+
+    // camera: 2 Hz, a frame only after enough motion.
+    {
+        let (state, errors, frames) = (Arc::clone(state), Arc::clone(errors), frames.clone());
+        let camera = lock(&state).camera.clone();
+        let mut frame = camera.new_frame();
+        graph.periodic(
+            spec("camera", &t.camera)?,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    if s.task.is_none() || !s.capture(ctx.release_ns(), &mut frame)? {
+                        return Ok(());
+                    }
+                    let world_from_camera_estimate =
+                        s.estimated_world_from_camera(ctx.release_ns());
+                    let captured = CapturedFrame {
+                        frame: frame.clone(),
+                        world_from_camera_estimate,
+                    };
+                    frames.push(ctx.publish_ns(), Arc::new(captured));
+                    Ok(())
+                });
+            },
+        )?;
+    }
+    // perceive: the image encoder, with its modelled onboard latency.
+    {
+        let (errors, observations, frames) =
+            (Arc::clone(errors), observations.clone(), frames.clone());
+        let latency_ns = ms_to_ns(config.perception.modelled_latency_ms);
+        graph.event(
+            spec("perceive", &t.perceive)?,
+            &perceive_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                ctx.set_modelled_exec_ns(latency_ns);
+                while let Some(captured) = frames.pop(ctx.start_ns()) {
+                    let mut features = PatchFeatures::default();
+                    match encoder.encode(&captured.value.frame, &mut features) {
+                        Ok(()) => {
+                            let observation = Observation {
+                                captured: captured.value,
+                                features,
+                            };
+                            observations.push(ctx.publish_ns(), Arc::new(observation));
+                        }
+                        Err(e) => {
+                            errors
+                                .lock()
+                                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                                .get_or_insert(e);
+                            ctx.request_stop("perception failed");
+                        }
+                    }
+                }
+            },
+        )?;
+    }
+    // fuse: depth + pose + features into the map.
+    {
+        let (state, errors, observations) =
+            (Arc::clone(state), Arc::clone(errors), observations.clone());
+        let (frontier_trigger, relevance_trigger) =
+            (frontier_trigger.clone(), relevance_trigger.clone());
+        graph.event(
+            spec("fuse", &t.fuse)?,
+            &fuse_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    while let Some(observation) = observations.pop(ctx.start_ns()) {
+                        s.fuse(&observation.value)?;
+                    }
+                    frontier_trigger.fire(ctx.publish_ns());
+                    relevance_trigger.fire(ctx.publish_ns());
+                    Ok(())
+                });
+            },
+        )?;
+    }
+    // frontiers: incremental re-detection in the update boxes.
+    {
+        let (state, errors, local_trigger) =
+            (Arc::clone(state), Arc::clone(errors), local_trigger.clone());
+        graph.event(
+            spec("frontiers", &t.frontiers)?,
+            &frontier_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    s.update_frontiers();
+                    local_trigger.fire(ctx.publish_ns());
+                    Ok(())
+                });
+            },
+        )?;
+    }
+    // relevance: rescoring for the current task; relevancy termination.
+    {
+        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        graph.event(
+            spec("relevance", &t.relevance)?,
+            &relevance_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    s.update_relevance(ctx.start_ns())
+                });
+            },
+        )?;
+    }
+    // global_plan: the region, at a fixed rate.
+    {
+        let (state, errors, local_trigger) =
+            (Arc::clone(state), Arc::clone(errors), local_trigger.clone());
+        graph.periodic(
+            spec("global_plan", &t.global_plan)?,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    s.plan_global()?;
+                    local_trigger.fire(ctx.publish_ns());
+                    Ok(())
+                });
+            },
+        )?;
+    }
+    // local_plan: the route, when the map or the target changed.
+    {
+        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        graph.event(
+            spec("local_plan", &t.local_plan)?,
+            &local_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| s.plan_local(ctx.start_ns()));
+            },
+        )?;
+    }
+    // vehicle: tracks the route; ends tasks at the goal or the time limit.
+    {
+        let (state, errors, local_trigger) =
+            (Arc::clone(state), Arc::clone(errors), local_trigger.clone());
+        let period_ns = ms_to_ns(t.vehicle.period_ms);
+        let mut was_done = true;
+        graph.periodic(
+            spec("vehicle", &t.vehicle)?,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    s.step_vehicle(period_ns, ctx.release_ns() + period_ns)?;
+                    let done = s.vehicle.route_done();
+                    if done && !was_done {
+                        local_trigger.fire(ctx.publish_ns());
+                    }
+                    was_done = done;
+                    Ok(())
+                });
+            },
+        )?;
+    }
+    // monitor: progress for people.
+    {
+        let state = Arc::clone(state);
+        graph.periodic(
+            spec("monitor", &t.monitor)?,
+            move |ctx: &mut JobContext<'_>| {
+                let s = lock(&state);
+                let odometry = s.vehicle.odometry();
+                let region = s.planner.target().map(|r| {
+                    let kind = match r.kind {
+                        halo_tasks::planning::RegionKind::Explore => "explore",
+                        halo_tasks::planning::RegionKind::Exploit => "exploit",
+                    };
+                    (r.index.0, r.index.1, kind)
+                });
+                progress(&Progress {
+                    sim_time_s: ctx.release_ns() as f64 * 1e-9,
+                    distance_m: odometry.distance_travelled_m,
+                    explored_m2: s.map.known_area_m2(),
+                    task: s.task.as_ref().map(|t| t.text.clone()),
+                    region,
+                    route_len: s.route.len(),
+                    frontier_clusters: s.frontiers.clusters().len(),
+                });
+            },
+        )?;
+    }
+    Ok(graph)
+}

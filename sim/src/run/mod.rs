@@ -1,0 +1,203 @@
+//! A whole language-conditioned mission on the virtual clock: the simulator as camera, GPS and
+//! vehicle; the real map, planner and mission logic of `halo-tasks`; every box a runtime task.
+
+mod graph;
+mod result;
+mod snapshot;
+mod state;
+mod track;
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use halo_kernels::{Backend, Capacity, GridGeometry, Kernels};
+use halo_runtime::{Stopwatch, VirtualScheduler};
+use halo_tasks::config::{HaloConfig, KernelBackend};
+use halo_tasks::mapping::SemanticMap;
+use halo_tasks::perception::TextEncoder;
+use halo_tasks::planning::planner_by_name;
+
+pub use graph::{Progress, ProgressSink};
+pub use result::{MissionResult, TaskResult, competitive_ratio};
+pub use snapshot::render_snapshot;
+pub use state::MissionState;
+
+use crate::camera::NadirCamera;
+use crate::image_encoder::SimImageEncoder;
+use crate::world::World;
+use crate::{SimError, Vehicle};
+
+/// How to run a mission beyond its config.
+#[derive(Default)]
+pub struct RunOptions {
+    /// Where result.json and the PNG snapshots go; nothing is written without it.
+    pub out_dir: Option<PathBuf>,
+    /// The name the result is filed under.
+    pub mission_name: String,
+    pub progress: Option<ProgressSink>,
+}
+
+impl std::fmt::Debug for RunOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunOptions")
+            .field("out_dir", &self.out_dir)
+            .field("mission_name", &self.mission_name)
+            .finish_non_exhaustive()
+    }
+}
+
+fn backend(config: KernelBackend) -> Backend {
+    match config {
+        KernelBackend::Auto => Backend::Auto,
+        KernelBackend::Gpu => Backend::Gpu,
+        KernelBackend::Cpu => Backend::Cpu,
+    }
+}
+
+/// The map covers the world, in cells of the configured size.
+fn grid_of(world: &World, cell_m: f32) -> GridGeometry {
+    let b = world.bounds();
+    let size = b.size();
+    GridGeometry {
+        origin_x: b.min.x,
+        origin_y: b.min.y,
+        cell_size: cell_m,
+        width: (size.x / cell_m).ceil() as u32,
+        height: (size.y / cell_m).ceil() as u32,
+    }
+}
+
+/// Runs the mission `config` describes to its end and returns the scores.
+pub fn run_mission(
+    config: &HaloConfig,
+    text: Arc<dyn TextEncoder>,
+    mut options: RunOptions,
+) -> Result<MissionResult, SimError> {
+    let wall = Stopwatch::start();
+    let world = World::from_config(&config.sim)?;
+    let camera = NadirCamera::new(&config.camera)?;
+    let start = config
+        .sim
+        .start_xy_m
+        .map_or(world.default_start_xy(), |[x, y]| {
+            glam::Vec2::new(x as f32, y as f32)
+        });
+    let vehicle = Vehicle::new(&config.vehicle, world.bounds(), start, 0)?;
+    let geometry = grid_of(&world, config.mapping.cell_size_m as f32);
+    let dim = text.dim();
+    let capacity = Capacity {
+        pixels: camera.intrinsics.pixel_count(),
+        patches: (camera.intrinsics.pixel_count() / (config.perception.patch_px as usize).pow(2))
+            .max(1),
+        dim,
+        grid_cells: geometry.cell_count(),
+        touched: 8192,
+    };
+    let kernels = Kernels::new(backend(config.mapping.backend), capacity)?;
+    let kernel_backend = kernels
+        .adapter_name()
+        .map_or("cpu".to_owned(), |a| format!("gpu ({a})"));
+    let map = SemanticMap::new(
+        geometry,
+        config.mapping.tile_cells,
+        dim,
+        config.mapping.feature_storage,
+        config.mapping.ema_alpha as f32,
+    );
+    let encoder = SimImageEncoder::new(
+        &world,
+        text.as_ref(),
+        &config.perception,
+        &config.sim.image_encoder,
+        config.sim.seed,
+    )?;
+    let planner = planner_by_name(&config.planner)?;
+    let planner_name = planner.name().to_owned();
+    let mut state = MissionState::new(
+        config.clone(),
+        world,
+        camera,
+        vehicle,
+        kernels,
+        map,
+        planner,
+        text,
+    )?;
+    if let Some(dir) = &options.out_dir {
+        std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        let dir = dir.clone();
+        state.on_task_end = Some(Box::new(move |s: &MissionState, index: usize| {
+            let path = dir.join(format!("task{}.png", index + 1));
+            if let Err(e) = write_png(&render_snapshot(s), &path) {
+                tracing::error!("snapshot {}: {e}", path.display());
+            }
+        }));
+    }
+    state.start_task(0, 0)?;
+    let state = Arc::new(Mutex::new(state));
+    let errors = Arc::new(Mutex::new(None));
+    let progress = options
+        .progress
+        .take()
+        .unwrap_or_else(|| Box::new(|_: &Progress| {}));
+    let graph = graph::build(config, &state, encoder, &errors, progress)?;
+    let mut scheduler = VirtualScheduler::new(graph, config.runtime.virtual_cores as usize);
+    // One period past the limit, so the vehicle task sees the limit and ends the mission.
+    let end_ns = ((config.mission.time_limit_s + 1.0) * 1e9) as u64;
+    let deadlines = scheduler.run_until(end_ns);
+    if let Some(e) = errors
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .take()
+    {
+        return Err(e);
+    }
+    let s = state
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let sim_time_s = scheduler.now_ns() as f64 * 1e-9;
+    let wall_time_s = wall.elapsed_ns() as f64 * 1e-9;
+    let tasks = s.results.clone();
+    let mean_cr = tasks.iter().map(|t| t.cr).sum::<f64>() / tasks.len().max(1) as f64;
+    let result = MissionResult {
+        mission: options.mission_name.clone(),
+        world: s.world.kind().name().to_owned(),
+        seed: config.sim.seed,
+        planner: planner_name,
+        success: !tasks.is_empty()
+            && tasks.len() == config.mission.tasks.len()
+            && tasks.iter().all(|t| t.success),
+        mean_cr,
+        travelled_m: s.vehicle.odometry().distance_travelled_m,
+        explored_m2: s.map.known_area_m2(),
+        feature_bytes_per_m2: s.map.feature_bytes_per_m2(),
+        frames_fused: s.frames_fused,
+        gps_fixes_rejected: s.gps_rejected(),
+        tasks,
+        sim_time_s,
+        wall_time_s,
+        realtime_factor: sim_time_s / wall_time_s.max(1e-9),
+        kernel_backend,
+        deadlines,
+    };
+    if let Some(dir) = &options.out_dir {
+        write_png(&render_snapshot(&s), &dir.join("final_map.png"))?;
+        let path = dir.join("result.json");
+        let text = serde_json::to_string_pretty(&result).map_err(|source| SimError::Json {
+            path: path.clone(),
+            source,
+        })?;
+        std::fs::write(&path, text).map_err(|source| SimError::Io { path, source })?;
+    }
+    Ok(result)
+}
+
+fn write_png(image: &image::RgbImage, path: &Path) -> Result<(), SimError> {
+    image.save(path).map_err(|source| SimError::Image {
+        path: path.to_owned(),
+        source,
+    })
+}

@@ -1,0 +1,74 @@
+//! What a mission run reports: per task success, competitive ratio, lengths and times.
+
+use serde::Serialize;
+
+/// One task of the mission, as scored.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TaskResult {
+    pub text: String,
+    pub goals: Vec<String>,
+    pub success: bool,
+    /// Why the task ended: "found", "time limit", "exhausted: ...".
+    pub reason: String,
+    /// Competitive ratio = optimal / travelled length (0 when the task failed).
+    pub cr: f64,
+    /// max(0, straight-line distance from the task's start to the nearest goal - goal radius).
+    pub optimal_m: f64,
+    pub travelled_m: f64,
+    pub sim_time_s: f64,
+    pub start_m: [f64; 2],
+    pub end_m: [f64; 2],
+    /// Map state when the task ended.
+    pub explored_m2: f64,
+}
+
+/// The whole run.
+#[derive(Debug, Clone, Serialize)]
+pub struct MissionResult {
+    pub mission: String,
+    pub world: String,
+    pub seed: u64,
+    pub planner: String,
+    pub success: bool,
+    pub tasks: Vec<TaskResult>,
+    /// Mean CR over tasks (failed tasks count 0).
+    pub mean_cr: f64,
+    pub travelled_m: f64,
+    pub explored_m2: f64,
+    /// Feature storage per explored square metre.
+    pub feature_bytes_per_m2: f64,
+    pub frames_fused: u64,
+    pub gps_fixes_rejected: u64,
+    pub sim_time_s: f64,
+    /// Wall-clock seconds the run took (the only machine-dependent number besides the
+    /// measured `compute` statistics and budget overruns of the deadline report).
+    pub wall_time_s: f64,
+    pub realtime_factor: f64,
+    pub kernel_backend: String,
+    pub deadlines: halo_runtime::DeadlineReport,
+}
+
+/// CR as HALO scores it: optimal over travelled; a task already satisfied where it began
+/// scores 1, a failed one 0.
+pub fn competitive_ratio(success: bool, optimal_m: f64, travelled_m: f64) -> f64 {
+    if !success {
+        0.0
+    } else if travelled_m <= 1e-9 {
+        1.0
+    } else {
+        (optimal_m / travelled_m).min(1.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cr_is_optimal_over_travelled() {
+        assert_eq!(competitive_ratio(true, 50.0, 200.0), 0.25);
+        assert_eq!(competitive_ratio(false, 50.0, 200.0), 0.0);
+        assert_eq!(competitive_ratio(true, 0.0, 0.0), 1.0);
+        assert_eq!(competitive_ratio(true, 0.0, 10.0), 0.0);
+    }
+}

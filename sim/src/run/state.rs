@@ -1,0 +1,435 @@
+//! Everything the mission's runtime tasks share: the simulated vehicle and sensors, the map,
+//! the planner and the mission's progress. Each task body is a method here, so the task graph
+//! (graph.rs) only says when each runs.
+
+use glam::{Affine3A, DVec3, Mat4, Vec2};
+use halo_kernels::{CellBox, DepthFrame, FeatureMap, Intrinsics as KernelIntrinsics, Kernels};
+use halo_tasks::config::HaloConfig;
+use halo_tasks::mapping::{FrontierMap, RelevancyGrid, SemanticMap};
+use halo_tasks::mission::{Termination, TerminationInput, termination_for};
+use halo_tasks::perception::{PatchFeatures, TextEncoder};
+use halo_tasks::planning::{LocalPlan, Planner, PlannerInput};
+
+use super::result::{TaskResult, competitive_ratio};
+use super::track::PoseEstimator;
+use crate::camera::{Frame, NadirCamera};
+use crate::world::World;
+use crate::{GpsSensor, Imu, SimError, Vehicle};
+
+/// The task being worked on.
+#[derive(Debug)]
+pub struct ActiveTask {
+    pub index: usize,
+    pub text: String,
+    pub goals: Vec<String>,
+    pub started_ns: u64,
+    pub start_m: [f64; 2],
+    pub start_distance_m: f64,
+    pub optimal_m: f64,
+    termination: Option<Box<dyn Termination>>,
+}
+
+/// A frame with the pose the estimator believed when it was taken.
+#[derive(Debug)]
+pub struct CapturedFrame {
+    pub frame: Frame,
+    pub world_from_camera_estimate: Affine3A,
+}
+
+/// A frame and its patch features, ready to fuse.
+#[derive(Debug)]
+pub struct Observation {
+    pub captured: std::sync::Arc<CapturedFrame>,
+    pub features: PatchFeatures,
+}
+
+/// Called with the state and the task index when a task ends (the run writes snapshots).
+pub type TaskEndHook = Box<dyn FnMut(&MissionState, usize) + Send>;
+
+pub struct MissionState {
+    pub config: HaloConfig,
+    pub world: World,
+    pub camera: NadirCamera,
+    pub vehicle: Vehicle,
+    gps: GpsSensor,
+    imu: Imu,
+    pose: PoseEstimator,
+    pub kernels: Kernels,
+    pub map: SemanticMap,
+    pub relevancy: RelevancyGrid,
+    pub frontiers: FrontierMap,
+    pub planner: Box<dyn Planner>,
+    text: std::sync::Arc<dyn TextEncoder>,
+    pub task: Option<ActiveTask>,
+    pub results: Vec<TaskResult>,
+    /// Boxes fused since frontiers / relevancy last ran.
+    pub pending_frontier_box: CellBox,
+    pub pending_relevance_box: CellBox,
+    last_frame_at: Option<Vec2>,
+    pub frames_fused: u64,
+    pub route: Vec<[f32; 2]>,
+    pub trajectory: Vec<[f32; 2]>,
+    pub finished: Option<String>,
+    /// Called with (task index, state) when a task ends, to write snapshots.
+    pub on_task_end: Option<TaskEndHook>,
+}
+
+impl std::fmt::Debug for MissionState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MissionState")
+            .field("task", &self.task)
+            .field("frames_fused", &self.frames_fused)
+            .field("finished", &self.finished)
+            .finish_non_exhaustive()
+    }
+}
+
+impl MissionState {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        config: HaloConfig,
+        world: World,
+        camera: NadirCamera,
+        vehicle: Vehicle,
+        kernels: Kernels,
+        map: SemanticMap,
+        planner: Box<dyn Planner>,
+        text: std::sync::Arc<dyn TextEncoder>,
+    ) -> Result<Self, SimError> {
+        let seed = config.sim.seed;
+        let negatives: Vec<&str> = config
+            .perception
+            .relevancy
+            .negatives
+            .iter()
+            .map(String::as_str)
+            .collect();
+        let negatives = text.embed_all(&negatives)?.concat();
+        let relevancy = RelevancyGrid::new(
+            &map,
+            negatives,
+            config.perception.relevancy.temperature as f32,
+        );
+        let f = &config.mapping.frontier;
+        let params = halo_tasks::mapping::FrontierParams {
+            min_cluster_cells: f.min_cluster_cells as usize,
+            split_radius_m: f.split_radius_m as f32,
+            search_inflate_cells: f.search_inflate_cells,
+            clear_radius_m: f.clear_radius_m as f32,
+        };
+        let g = *map.geometry();
+        let frontiers = FrontierMap::new(params, [g.origin_x, g.origin_y], g.cell_size);
+        let odometry = vehicle.odometry();
+        Ok(Self {
+            gps: GpsSensor::new(&config.sim.gps, seed ^ 0x6770_7300)?,
+            imu: Imu::new(&config.sim.imu, seed ^ 0x696d_7500),
+            pose: PoseEstimator::new(
+                odometry.position_in_world,
+                5.0 * config.sim.gps.horizontal_sigma_m.max(1.0),
+            ),
+            config,
+            world,
+            camera,
+            vehicle,
+            kernels,
+            map,
+            relevancy,
+            frontiers,
+            planner,
+            text,
+            task: None,
+            results: Vec::new(),
+            pending_frontier_box: CellBox::EMPTY,
+            pending_relevance_box: CellBox::EMPTY,
+            last_frame_at: None,
+            frames_fused: 0,
+            route: Vec::new(),
+            trajectory: vec![odometry.position_in_world.truncate().as_vec2().to_array()],
+            finished: None,
+            on_task_end: None,
+        })
+    }
+
+    pub fn vehicle_m(&self) -> [f32; 2] {
+        self.vehicle
+            .odometry()
+            .position_in_world
+            .truncate()
+            .as_vec2()
+            .to_array()
+    }
+
+    pub fn gps_rejected(&self) -> u64 {
+        self.pose.rejected()
+    }
+
+    /// Starts task `index` of the mission (or finishes the mission after the last).
+    pub fn start_task(&mut self, index: usize, now_ns: u64) -> Result<(), SimError> {
+        let Some(task) = self.config.mission.tasks.get(index).cloned() else {
+            self.finished = Some("mission complete".to_owned());
+            return Ok(());
+        };
+        let here = self.vehicle.odometry();
+        let start = here.position_in_world.truncate();
+        let mut goals_m = Vec::new();
+        for goal in &task.goals {
+            goals_m.extend(self.world.instances_of(goal).map(|i| i.centroid.to_array()));
+        }
+        let nearest = goals_m
+            .iter()
+            .map(|g| start.distance(Vec2::from_array(*g).as_dvec2()))
+            .fold(f64::INFINITY, f64::min);
+        let radius = self.config.mission.goal_radius_m;
+        let optimal_m = if nearest.is_finite() {
+            (nearest - radius).max(0.0)
+        } else {
+            0.0
+        };
+        let embedding = self.text.embed(&task.text)?;
+        self.relevancy
+            .set_task(&mut self.kernels, &self.map, embedding)?;
+        self.planner.reset();
+        self.route.clear();
+        self.vehicle.set_waypoints(&[]);
+        self.task = Some(ActiveTask {
+            index,
+            text: task.text.clone(),
+            goals: task.goals.clone(),
+            started_ns: now_ns,
+            start_m: start.to_array(),
+            start_distance_m: here.distance_travelled_m,
+            optimal_m,
+            termination: termination_for(&self.config.mission, goals_m),
+        });
+        tracing::info!(task = %task.text, optimal_m, "task {} begins", index + 1);
+        Ok(())
+    }
+
+    /// Ends the current task and starts the next one.
+    pub fn end_task(&mut self, success: bool, reason: &str, now_ns: u64) -> Result<(), SimError> {
+        let Some(task) = self.task.take() else {
+            return Ok(());
+        };
+        let here = self.vehicle.odometry();
+        let travelled_m = here.distance_travelled_m - task.start_distance_m;
+        let result = TaskResult {
+            text: task.text,
+            goals: task.goals,
+            success,
+            reason: reason.to_owned(),
+            cr: competitive_ratio(success, task.optimal_m, travelled_m),
+            optimal_m: task.optimal_m,
+            travelled_m,
+            sim_time_s: (now_ns - task.started_ns) as f64 * 1e-9,
+            start_m: task.start_m,
+            end_m: here.position_in_world.truncate().to_array(),
+            explored_m2: self.map.known_area_m2(),
+        };
+        tracing::info!(
+            success,
+            reason,
+            cr = result.cr,
+            "task {} ends",
+            task.index + 1
+        );
+        self.results.push(result);
+        if let Some(mut hook) = self.on_task_end.take() {
+            hook(self, task.index);
+            self.on_task_end = Some(hook);
+        }
+        self.start_task(task.index + 1, now_ns)
+    }
+
+    /// Camera: a frame every release once the vehicle moved far enough since the last one.
+    pub fn capture(&mut self, now_ns: u64, frame: &mut Frame) -> Result<bool, SimError> {
+        let odometry = self.vehicle.odometry();
+        let here = odometry.position_in_world.truncate().as_vec2();
+        let min_motion = self.config.mapping.min_motion_m as f32;
+        if self
+            .last_frame_at
+            .is_some_and(|p| p.distance(here) < min_motion)
+        {
+            return Ok(false);
+        }
+        self.last_frame_at = Some(here);
+        let truth = self.vehicle.world_from_body();
+        self.camera.render(
+            &self.world,
+            &self.camera.world_from_camera(&truth),
+            now_ns,
+            frame,
+        )?;
+        Ok(true)
+    }
+
+    /// Where the estimator thinks the camera is (GPS position, IMU attitude).
+    pub fn estimated_world_from_camera(&mut self, now_ns: u64) -> Affine3A {
+        let odometry = self.vehicle.odometry();
+        let fix = self.gps.measure(now_ns, odometry.position_in_world);
+        let position = self.pose.update(
+            now_ns,
+            fix.map(|f| f.position_in_world),
+            odometry.velocity_in_world,
+        );
+        let truth = self.vehicle.world_from_body();
+        let (_, rotation, _) = truth.to_scale_rotation_translation();
+        let attitude = self.imu.measure(now_ns, rotation).world_from_body;
+        let world_from_body = Affine3A::from_rotation_translation(attitude, position.as_vec3());
+        self.camera.world_from_camera(&world_from_body)
+    }
+
+    /// Fuse: one observation into the map.
+    pub fn fuse(&mut self, observation: &Observation) -> Result<(), SimError> {
+        let frame = &observation.captured.frame;
+        let i = self.camera.intrinsics;
+        let f = &observation.features;
+        // The simulator's pixel (u, v) has its centre at (u, v); the kernels' at (u + 0.5, v + 0.5).
+        let depth = DepthFrame {
+            depth: &frame.depth_m,
+            width: frame.width,
+            height: frame.height,
+            intrinsics: KernelIntrinsics {
+                fx: i.fx,
+                fy: i.fy,
+                cx: i.cx + 0.5,
+                cy: i.cy + 0.5,
+            },
+            world_from_camera: Mat4::from(observation.captured.world_from_camera_estimate),
+            max_range: self.camera.max_range_m,
+        };
+        let features = FeatureMap {
+            data: &f.data,
+            patches_x: f.cols as u32,
+            patches_y: f.rows as u32,
+            dim: f.dim as u32,
+            patch_w: f.patch_px,
+            patch_h: f.patch_px,
+        };
+        let update = self.map.fuse(&mut self.kernels, &depth, &features)?;
+        self.frames_fused += 1;
+        self.pending_frontier_box.merge(&update.update_box);
+        self.pending_relevance_box.merge(&update.update_box);
+        Ok(())
+    }
+
+    /// Frontiers: re-detect inside what changed, then drop those under the vehicle.
+    pub fn update_frontiers(&mut self) {
+        let update_box = std::mem::take(&mut self.pending_frontier_box);
+        if !update_box.is_empty() {
+            self.frontiers.update(&self.map, update_box);
+        }
+        self.frontiers.clear_near(self.vehicle_m());
+    }
+
+    /// Relevance: rescore what changed; relevancy termination looks at it.
+    pub fn update_relevance(&mut self, now_ns: u64) -> Result<(), SimError> {
+        let region = std::mem::take(&mut self.pending_relevance_box);
+        if region.is_empty() {
+            return Ok(());
+        }
+        self.relevancy
+            .update(&mut self.kernels, &self.map, &region)?;
+        let mut max_in_view = 0.0f32;
+        for iy in region.min_y..=region.max_y {
+            for ix in region.min_x..=region.max_x {
+                max_in_view = max_in_view.max(self.relevancy.at(ix, iy));
+            }
+        }
+        self.check_termination(Some(max_in_view), now_ns)
+    }
+
+    fn check_termination(&mut self, in_view: Option<f32>, now_ns: u64) -> Result<(), SimError> {
+        let input = TerminationInput {
+            vehicle_m: self.vehicle_m(),
+            max_relevancy_in_view: in_view,
+        };
+        let done = self
+            .task
+            .as_mut()
+            .and_then(|t| t.termination.as_mut())
+            .is_some_and(|t| t.check(&input));
+        if done {
+            self.end_task(true, "found", now_ns)?;
+        }
+        Ok(())
+    }
+
+    pub fn plan_global(&mut self) -> Result<(), SimError> {
+        if self.task.is_none() || self.map.known_cells() == 0 {
+            return Ok(());
+        }
+        let input = planner_input(&self.map, &self.relevancy, &self.frontiers, &self.vehicle);
+        Ok(self.planner.plan_global(&input)?)
+    }
+
+    pub fn plan_local(&mut self, now_ns: u64) -> Result<(), SimError> {
+        if self.task.is_none() || self.map.known_cells() == 0 {
+            return Ok(());
+        }
+        let input = planner_input(&self.map, &self.relevancy, &self.frontiers, &self.vehicle);
+        let plan = self.planner.plan_local(&input)?;
+        match plan {
+            LocalPlan::Keep => {}
+            LocalPlan::Route(route) => {
+                let waypoints: Vec<Vec2> = route
+                    .waypoints_m
+                    .iter()
+                    .map(|p| Vec2::from_array(*p))
+                    .collect();
+                self.vehicle.set_waypoints(&waypoints);
+                self.route = route.waypoints_m;
+            }
+            LocalPlan::Exhausted(reason) => {
+                self.end_task(false, &format!("exhausted: {reason}"), now_ns)?
+            }
+        }
+        Ok(())
+    }
+
+    /// Vehicle tracking: fly the route; the oracle checks the position; the time limit holds.
+    pub fn step_vehicle(&mut self, dt_ns: u64, now_ns: u64) -> Result<(), SimError> {
+        self.vehicle.step(dt_ns);
+        let here = self.vehicle_m();
+        if self
+            .trajectory
+            .last()
+            .is_none_or(|p| Vec2::from_array(*p).distance(Vec2::from_array(here)) >= 1.0)
+        {
+            self.trajectory.push(here);
+        }
+        self.check_termination(None, now_ns)?;
+        let limit_ns = (self.config.mission.time_limit_s * 1e9) as u64;
+        while self.task.is_some() && now_ns >= limit_ns {
+            self.end_task(false, "time limit", now_ns)?;
+        }
+        if self.finished.is_none() && now_ns >= limit_ns {
+            self.finished = Some("time limit".to_owned());
+        }
+        Ok(())
+    }
+
+    pub fn position(&self) -> DVec3 {
+        self.vehicle.odometry().position_in_world
+    }
+}
+
+/// What the planner sees, borrowed field by field so the planner itself stays mutable.
+fn planner_input<'a>(
+    map: &'a SemanticMap,
+    relevancy: &'a RelevancyGrid,
+    frontiers: &'a FrontierMap,
+    vehicle: &Vehicle,
+) -> PlannerInput<'a> {
+    PlannerInput {
+        map,
+        relevancy,
+        frontiers: frontiers.clusters(),
+        vehicle_m: vehicle
+            .odometry()
+            .position_in_world
+            .truncate()
+            .as_vec2()
+            .to_array(),
+        route_done: vehicle.route_done(),
+    }
+}

@@ -1,0 +1,120 @@
+use super::*;
+use crate::missions::MISSIONS;
+
+#[test]
+fn every_mission_goal_has_a_true_instance_for_seeds_0_to_9() {
+    for kind in [WorldKind::PolyCity, WorldKind::Forest] {
+        for seed in 0..10 {
+            let world = World::generate(kind, seed).expect("generates");
+            for mission in MISSIONS.iter().filter(|m| m.world == kind) {
+                for task in mission.tasks {
+                    for goal in task.goals {
+                        assert!(ClassId::from_name(goal).is_some(), "{goal} is not a class");
+                        let n = world.instances_of(goal).count();
+                        assert!(n >= 1, "{kind} seed {seed}: no {goal} for {:?}", task.text);
+                    }
+                }
+            }
+            check_distractors(&world);
+        }
+    }
+}
+
+/// The language must matter: other cars than blue ones, houses that are neither along the
+/// trail nor near the lake, water that is not the lake.
+fn check_distractors(world: &World) {
+    let count = |name: &str| world.instances_of(name).count();
+    match world.kind() {
+        WorldKind::PolyCity => {
+            let blue = count("blue_car");
+            let others: usize = [
+                "red_car",
+                "white_car",
+                "black_car",
+                "silver_car",
+                "yellow_car",
+            ]
+            .iter()
+            .map(|c| count(c))
+            .sum();
+            assert!(
+                others >= 5 * blue,
+                "seed {}: {blue} blue vs {others} other cars",
+                world.seed()
+            );
+            assert!(count("red_car") >= 1);
+            assert!(
+                count("building") >= 8,
+                "seed {}: {} buildings",
+                world.seed(),
+                count("building")
+            );
+            assert!(count("pond") >= 1 && count("park") >= 2);
+        }
+        WorldKind::Forest => {
+            assert!(
+                count("house") >= 1,
+                "seed {}: no distractor house",
+                world.seed()
+            );
+            assert!(count("pond") >= 1, "seed {}: no pond", world.seed());
+            assert!(count("river") >= 1 && count("trail") >= 2);
+        }
+    }
+}
+
+#[test]
+fn same_seed_same_world_different_seed_different_world() {
+    for kind in [WorldKind::PolyCity, WorldKind::Forest] {
+        let a = World::generate(kind, 3).expect("generates");
+        let b = World::generate(kind, 3).expect("generates");
+        assert_eq!(a.heights(), b.heights());
+        assert_eq!(a.classes(), b.classes());
+        assert_eq!(a.instances(), b.instances());
+        let c = World::generate(kind, 4).expect("generates");
+        let differing = a
+            .classes()
+            .iter()
+            .zip(c.classes())
+            .filter(|(x, y)| x != y)
+            .count();
+        assert!(
+            differing > a.classes().len() / 10,
+            "{kind}: only {differing} texels differ"
+        );
+    }
+}
+
+#[test]
+fn sizes_lookups_and_names() {
+    let world = World::generate_named("forest", 1).expect("generates");
+    assert_eq!(world.bounds().size(), Vec2::splat(250.0));
+    assert_eq!(world.size_texels(), (1000, 1000));
+    let lake = world.instances_of("lake").next().expect("a lake");
+    assert_eq!(world.class_at(lake.centroid).name(), "lake");
+    assert!(world.height_at(lake.centroid) < 0.0);
+    assert_eq!(world.instance_at(lake.centroid), lake.id);
+    assert_eq!(world.instance(lake.id), Some(lake));
+    assert_eq!(world.class_at(Vec2::new(-5.0, 3.0)), ClassId::VOID);
+    assert!(world.max_height_m() < 30.0);
+    assert!(World::generate_named("mars", 0).is_err());
+    let city = World::generate(WorldKind::PolyCity, 1).expect("generates");
+    assert_eq!(city.bounds().size(), Vec2::splat(280.0));
+    assert!(city.max_height_m() <= 32.0);
+    let start = city.default_start_xy();
+    assert!(city.bounds().contains(start));
+}
+
+#[test]
+fn lake_houses_are_near_the_lake_and_trail_houses_near_a_trail() {
+    for seed in 0..4 {
+        let world = World::generate(WorldKind::Forest, seed).expect("generates");
+        let lake = world.instances_of("lake").next().expect("a lake");
+        for house in world.instances_of("lake_house") {
+            assert!(lake.distance_to(house.centroid) < 15.0, "seed {seed}");
+        }
+        for house in world.instances_of("house") {
+            assert!(lake.distance_to(house.centroid) > 15.0, "seed {seed}");
+        }
+    }
+}

@@ -1,0 +1,72 @@
+//! Subcommands and their arguments.
+
+mod config_cmd;
+pub mod logging;
+mod runtime_cmd;
+mod sim_cmd;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// halo: language-conditioned aerial exploration and mapping.
+#[derive(Debug, Parser)]
+#[command(name = "halo", version, about, propagate_version = true)]
+pub struct Cli {
+    /// More log output (-v debug, -vv trace).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    /// Only warnings and errors.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Validate configuration files and print the effective config.
+    #[command(subcommand)]
+    Config(ConfigCommand),
+    /// Runtime tools.
+    #[command(subcommand)]
+    Runtime(RuntimeCommand),
+    /// Run a simulated mission (default: PolyCity, seed 0, "find a blue car"), or write a
+    /// world with `halo sim world`.
+    Sim(Box<sim_cmd::SimArgs>),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum ConfigCommand {
+    /// Check each FILE layered over the built-in defaults; exit 2 if any is invalid.
+    Check {
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Layer the files in order (later wins) instead of checking each on its own.
+        #[arg(long)]
+        layered: bool,
+        /// Do not print the effective config.
+        #[arg(long)]
+        no_print: bool,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+pub enum RuntimeCommand {
+    /// Run a synthetic task set and print its deadline report: checks that a rate
+    /// configuration is schedulable on this computer.
+    Demo(runtime_cmd::DemoArgs),
+}
+
+pub fn run(command: Command) -> anyhow::Result<ExitCode> {
+    match command {
+        Command::Config(ConfigCommand::Check {
+            files,
+            layered,
+            no_print,
+        }) => config_cmd::check(&files, layered, !no_print),
+        Command::Runtime(RuntimeCommand::Demo(args)) => runtime_cmd::demo(&args),
+        Command::Sim(args) => sim_cmd::run(&args),
+    }
+}

@@ -1,0 +1,381 @@
+//! `halo sim`: a whole mission (or a list of them) in simulation, and `halo sim world`.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use anyhow::Context;
+use halo_sim::missions::{MISSIONS, mission};
+use halo_sim::run::{MissionResult, Progress, RunOptions, run_mission};
+use halo_sim::world::World;
+use halo_tasks::config::HaloConfig;
+use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
+
+/// The simulation profile, built in so `halo sim` needs no file (config/sim.toml).
+const SIM_PROFILE: (&str, &str) = (
+    "<built-in config/sim.toml>",
+    include_str!("../../config/sim.toml"),
+);
+
+#[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct SimArgs {
+    #[command(subcommand)]
+    pub command: Option<SimCommand>,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub enum SimCommand {
+    /// Write a world as a PNG (coloured by class, with a legend) and a JSON instance list.
+    World {
+        #[arg(long, default_value = "polycity")]
+        world: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, default_value = "out/world")]
+        out: PathBuf,
+    },
+}
+
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Config files layered over the built-in sim profile.
+    #[arg(long = "config")]
+    pub configs: Vec<PathBuf>,
+    /// A built-in mission (Table II): polycity-easy, polycity-medium, polycity-hard,
+    /// forest-easy, forest-medium, forest-hard, real-flight.
+    #[arg(long, conflicts_with_all = ["task", "missions"])]
+    pub mission: Option<String>,
+    /// A TOML file with a list of missions ([[missions]] name, world, seed, tasks).
+    #[arg(long)]
+    pub missions: Option<PathBuf>,
+    #[arg(long)]
+    pub world: Option<String>,
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// A task in words; repeat for a multi-task mission, each followed by its --goal.
+    #[arg(long)]
+    pub task: Vec<String>,
+    /// Goal classes of the matching --task (comma-separated for several).
+    #[arg(long)]
+    pub goal: Vec<String>,
+    /// Planner by name (halo).
+    #[arg(long)]
+    pub planner: Option<String>,
+    /// Map kernels: auto, gpu or cpu.
+    #[arg(long)]
+    pub backend: Option<String>,
+    /// Mission time limit, seconds of simulated time.
+    #[arg(long)]
+    pub time_limit: Option<f64>,
+    /// Write result.json and PNG snapshots here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// No progress lines.
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+/// One mission to run: a name and the TOML that sets it up over the config.
+#[derive(Debug, Clone)]
+struct MissionLayer {
+    name: String,
+    toml: String,
+}
+
+fn quoted(s: &str) -> String {
+    toml::Value::String(s.to_owned()).to_string()
+}
+
+/// `[mission]` with its task list (and any extra `key = value` lines).
+fn tasks_toml(tasks: &[(String, Vec<String>)]) -> String {
+    mission_toml(Some(tasks), "")
+}
+
+fn mission_toml(tasks: Option<&[(String, Vec<String>)]>, extra: &str) -> String {
+    let mut out = format!("[mission]\n{extra}");
+    if let Some(tasks) = tasks {
+        out += "tasks = [\n";
+        for (text, goals) in tasks {
+            let goals: Vec<String> = goals.iter().map(|g| quoted(g)).collect();
+            out += &format!(
+                "  {{ text = {}, goals = [{}] }},\n",
+                quoted(text),
+                goals.join(", ")
+            );
+        }
+        out += "]\n";
+    }
+    out
+}
+
+fn builtin(name: &str) -> anyhow::Result<MissionLayer> {
+    let m = mission(name).with_context(|| {
+        let names: Vec<&str> = MISSIONS.iter().map(|m| m.name).collect();
+        format!("--mission {name:?}: expected one of {names:?}")
+    })?;
+    let tasks: Vec<(String, Vec<String>)> = m
+        .tasks
+        .iter()
+        .map(|t| {
+            (
+                t.text.to_owned(),
+                t.goals.iter().map(|g| (*g).to_owned()).collect(),
+            )
+        })
+        .collect();
+    Ok(MissionLayer {
+        name: m.name.to_owned(),
+        toml: format!(
+            "[sim]\nworld = {}\n{}",
+            quoted(m.world.name()),
+            tasks_toml(&tasks)
+        ),
+    })
+}
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MissionsFile {
+    missions: Vec<MissionEntry>,
+}
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MissionEntry {
+    name: String,
+    /// A built-in mission to start from.
+    #[serde(default)]
+    builtin: Option<String>,
+    #[serde(default)]
+    world: Option<String>,
+    #[serde(default)]
+    seed: Option<u64>,
+    #[serde(default)]
+    tasks: Vec<halo_tasks::config::TaskConfig>,
+}
+
+fn missions_file(path: &Path) -> anyhow::Result<Vec<MissionLayer>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let file: MissionsFile = toml::from_str(&text)
+        .with_context(|| format!("{}: not a missions file", path.display()))?;
+    let mut out = Vec::new();
+    for (i, entry) in file.missions.iter().enumerate() {
+        let mut toml = match &entry.builtin {
+            Some(name) => {
+                builtin(name)
+                    .with_context(|| format!("{}: missions[{i}].builtin", path.display()))?
+                    .toml
+            }
+            None => String::new(),
+        };
+        let mut sim = String::new();
+        if let Some(world) = &entry.world {
+            sim += &format!("world = {}\n", quoted(world));
+        }
+        if let Some(seed) = entry.seed {
+            sim += &format!("seed = {seed}\n");
+        }
+        if !sim.is_empty() {
+            toml = format!("{toml}\n[sim]\n{sim}");
+        }
+        if !entry.tasks.is_empty() {
+            let tasks: Vec<(String, Vec<String>)> = entry
+                .tasks
+                .iter()
+                .map(|t| (t.text.clone(), t.goals.clone()))
+                .collect();
+            toml = format!("{toml}\n{}", tasks_toml(&tasks));
+        }
+        out.push(MissionLayer {
+            name: entry.name.clone(),
+            toml,
+        });
+    }
+    anyhow::ensure!(!out.is_empty(), "{}: no [[missions]]", path.display());
+    Ok(out)
+}
+
+fn flags_toml(args: &RunArgs) -> anyhow::Result<String> {
+    let mut sim = String::new();
+    if let Some(world) = &args.world {
+        sim += &format!("world = {}\n", quoted(world));
+    }
+    if let Some(seed) = args.seed {
+        sim += &format!("seed = {seed}\n");
+    }
+    let mut out = String::new();
+    if !sim.is_empty() {
+        out += &format!("[sim]\n{sim}");
+    }
+    if let Some(planner) = &args.planner {
+        out += &format!("[planner]\nname = {}\n", quoted(planner));
+    }
+    if let Some(backend) = &args.backend {
+        out += &format!("[mapping]\nbackend = {}\n", quoted(backend));
+    }
+    let extra = args
+        .time_limit
+        .map_or(String::new(), |s| format!("time_limit_s = {s:?}\n"));
+    let mut tasks = None;
+    if !args.task.is_empty() {
+        anyhow::ensure!(
+            args.goal.len() == args.task.len(),
+            "--task given {} times but --goal {} times: give each task its goal classes",
+            args.task.len(),
+            args.goal.len()
+        );
+        let list: Vec<(String, Vec<String>)> = args
+            .task
+            .iter()
+            .zip(&args.goal)
+            .map(|(t, g)| {
+                (
+                    t.clone(),
+                    g.split(',')
+                        .map(|s| s.trim().to_owned())
+                        .filter(|s| !s.is_empty())
+                        .collect(),
+                )
+            })
+            .collect();
+        tasks = Some(list);
+    }
+    if tasks.is_some() || !extra.is_empty() {
+        out += &mission_toml(tasks.as_deref(), &extra);
+    }
+    Ok(out)
+}
+
+pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
+    if let Some(SimCommand::World { world, seed, out }) = &args.command {
+        return write_world(world, *seed, out);
+    }
+    let args = &args.run;
+    let missions = match (&args.mission, &args.missions) {
+        (Some(name), _) => vec![builtin(name)?],
+        (None, Some(path)) => missions_file(path)?,
+        (None, None) => vec![MissionLayer {
+            name: if args.task.is_empty() {
+                "default".to_owned()
+            } else {
+                "custom".to_owned()
+            },
+            toml: String::new(),
+        }],
+    };
+    let flags = flags_toml(args)?;
+    let mut text: Option<Arc<dyn TextEncoder>> = None;
+    let mut all_ok = true;
+    for m in &missions {
+        let config = HaloConfig::load_with_overrides(
+            SIM_PROFILE,
+            &args.configs,
+            &[
+                (&format!("mission {}", m.name), &m.toml),
+                ("command-line flags", &flags),
+            ],
+        )?;
+        let encoder = match &text {
+            Some(t) => Arc::clone(t),
+            None => {
+                let loaded: Arc<dyn TextEncoder> =
+                    Arc::new(MiniLmEncoder::load(&config.perception.text_encoder)?);
+                text = Some(Arc::clone(&loaded));
+                loaded
+            }
+        };
+        let out_dir = args.out.as_ref().map(|d| {
+            if missions.len() > 1 {
+                d.join(&m.name)
+            } else {
+                d.clone()
+            }
+        });
+        let show = !args.no_progress;
+        let options = RunOptions {
+            out_dir: out_dir.clone(),
+            mission_name: m.name.clone(),
+            progress: Some(Box::new(move |p: &Progress| {
+                if show && (p.sim_time_s as u64).is_multiple_of(10) {
+                    print_progress(p);
+                }
+            })),
+        };
+        eprintln!(
+            "mission {}: world {} seed {}, planner {}",
+            m.name, config.sim.world, config.sim.seed, config.planner.name
+        );
+        let result = run_mission(&config, encoder, options)?;
+        print_summary(&result);
+        if let Some(dir) = out_dir {
+            eprintln!("wrote {}", dir.join("result.json").display());
+        }
+        all_ok &= result.success;
+    }
+    Ok(if all_ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(3)
+    })
+}
+
+fn print_progress(p: &Progress) {
+    let region = p
+        .region
+        .map_or("-".to_owned(), |(x, y, kind)| format!("{kind} ({x},{y})"));
+    eprintln!(
+        "t {:>6.0} s | {:>7.1} m flown | {:>7.0} m2 known | {:>3} frontier clusters | region {} | route {} wp | {}",
+        p.sim_time_s,
+        p.distance_m,
+        p.explored_m2,
+        p.frontier_clusters,
+        region,
+        p.route_len,
+        p.task.as_deref().unwrap_or("(done)")
+    );
+}
+
+fn print_summary(r: &MissionResult) {
+    println!(
+        "\n== {} ({} seed {}, planner {}) ==",
+        r.mission, r.world, r.seed, r.planner
+    );
+    println!(
+        "{:<40} {:>7} {:>6} {:>9} {:>9} {:>8}  reason",
+        "task", "success", "CR", "optimal", "flown", "time"
+    );
+    for t in &r.tasks {
+        println!(
+            "{:<40} {:>7} {:>6.3} {:>7.1} m {:>7.1} m {:>6.1} s  {}",
+            t.text, t.success, t.cr, t.optimal_m, t.travelled_m, t.sim_time_s, t.reason
+        );
+    }
+    println!(
+        "mean CR {:.3} | {:.1} m flown | {:.0} m2 explored | {:.0} s simulated in {:.1} s wall ({:.0}x real time, kernels {}) | {:.0} feature bytes per explored m2",
+        r.mean_cr,
+        r.travelled_m,
+        r.explored_m2,
+        r.sim_time_s,
+        r.wall_time_s,
+        r.realtime_factor,
+        r.kernel_backend,
+        r.feature_bytes_per_m2
+    );
+    println!("\n{}", r.deadlines.table());
+}
+
+fn write_world(world: &str, seed: u64, out: &Path) -> anyhow::Result<ExitCode> {
+    let w = World::generate_named(world, seed)?;
+    let files = halo_sim::export::write_world(&w, out)?;
+    println!(
+        "wrote {} and {} ({} instances)",
+        files.png.display(),
+        files.json.display(),
+        w.instances().len()
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,24 @@
+//! `halo`: the command line. Everything it runs lives in the library crates.
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    cli::logging::init(args.verbose, args.quiet);
+    match cli::run(args.command) {
+        Ok(code) => code,
+        Err(error) => {
+            // A bad config is the user's to fix: say so with its own exit code.
+            if let Some(config) = error.downcast_ref::<halo_tasks::ConfigError>() {
+                eprintln!("error: invalid configuration\n{config}");
+                return ExitCode::from(2);
+            }
+            eprintln!("error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

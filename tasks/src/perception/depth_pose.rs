@@ -1,0 +1,40 @@
+//! The 3-D reconstruction network (F3DR, e.g. VGGT): shape of the trait only; backends come
+//! with the geometry issue.
+
+use super::RgbImage;
+use crate::Error;
+
+/// Pinhole intrinsics in pixels (OpenCV convention: pixel centres at integer coordinates).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PinholeIntrinsics {
+    pub fx: f32,
+    pub fy: f32,
+    pub cx: f32,
+    pub cy: f32,
+}
+
+/// What the network predicts for one frame of a batch. All geometry is up to one unknown
+/// scale per batch (the caller recovers it from GPS, REFERENCE.md).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FrameReconstruction {
+    pub width: u32,
+    pub height: u32,
+    /// Depth along the optical axis per pixel, row-major, in the batch's arbitrary unit.
+    pub depth: Vec<f32>,
+    /// Per-pixel confidence (higher is better; the caller drops the lowest percentile).
+    pub confidence: Vec<f32>,
+    pub intrinsics: PinholeIntrinsics,
+    /// Pose of this frame's camera in the frame of the batch's first camera (camera frame x
+    /// right, y down, z forward), row-major 4x4; the first frame's is the identity.
+    pub first_from_camera: [[f32; 4]; 4],
+}
+
+/// A batch of images to per-frame depth, confidence, intrinsics and relative pose.
+pub trait DepthPoseModel: Send {
+    /// Fills `out` with one reconstruction per image, in order, reusing its buffers.
+    fn reconstruct(
+        &mut self,
+        images: &[RgbImage<'_>],
+        out: &mut Vec<FrameReconstruction>,
+    ) -> Result<(), Error>;
+}

@@ -1,0 +1,69 @@
+//! The dense image encoder trait and its reusable output buffer.
+
+use crate::Error;
+
+/// A borrowed RGB8 image, row-major, 3 bytes per pixel.
+#[derive(Debug, Clone, Copy)]
+pub struct RgbImage<'a> {
+    pub width: u32,
+    pub height: u32,
+    pub data: &'a [u8],
+}
+
+/// A patch feature map: `rows x cols` patches of `dim` features, row-major, each a unit vector.
+/// Patch `(r, c)` covers image pixels `[c * patch_px, (c + 1) * patch_px)` x
+/// `[r * patch_px, (r + 1) * patch_px)`. Reused between frames: [`PatchFeatures::resize`] only
+/// allocates when the shape grows.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PatchFeatures {
+    pub rows: usize,
+    pub cols: usize,
+    pub dim: usize,
+    pub patch_px: u32,
+    pub data: Vec<f32>,
+}
+
+impl PatchFeatures {
+    pub fn new(rows: usize, cols: usize, dim: usize, patch_px: u32) -> Self {
+        Self {
+            rows,
+            cols,
+            dim,
+            patch_px,
+            data: vec![0.0; rows * cols * dim],
+        }
+    }
+
+    /// Reshapes in place (contents unspecified afterwards).
+    pub fn resize(&mut self, rows: usize, cols: usize, dim: usize, patch_px: u32) {
+        (self.rows, self.cols, self.dim, self.patch_px) = (rows, cols, dim, patch_px);
+        self.data.resize(rows * cols * dim, 0.0);
+    }
+
+    pub fn feature(&self, row: usize, col: usize) -> &[f32] {
+        let k = (row * self.cols + col) * self.dim;
+        &self.data[k..k + self.dim]
+    }
+
+    pub fn feature_mut(&mut self, row: usize, col: usize) -> &mut [f32] {
+        let k = (row * self.cols + col) * self.dim;
+        &mut self.data[k..k + self.dim]
+    }
+
+    /// The patch containing pixel `(u, v)`.
+    pub fn patch_of_pixel(&self, u: u32, v: u32) -> (usize, usize) {
+        (
+            (v / self.patch_px.max(1)) as usize,
+            (u / self.patch_px.max(1)) as usize,
+        )
+    }
+}
+
+/// An image to a patch feature map in the text encoder's space.
+pub trait ImageEncoder: Send {
+    /// Square patch edge in pixels.
+    fn patch_px(&self) -> u32;
+    fn dim(&self) -> usize;
+    /// Encodes `image` into `out`, reshaping it as needed.
+    fn encode(&mut self, image: &RgbImage<'_>, out: &mut PatchFeatures) -> Result<(), Error>;
+}

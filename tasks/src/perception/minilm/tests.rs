@@ -1,0 +1,95 @@
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+
+use super::*;
+use crate::perception::cosine;
+
+/// /work/shared, found from this crate (`<repo>/tasks` -> `<repo>/../shared`) or `HALO_SHARED_DIR`.
+fn shared_dir() -> PathBuf {
+    std::env::var_os("HALO_SHARED_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
+}
+
+/// Inputs of one or two word pieces, where the int8 model's dynamic quantisation strays from
+/// the fp32 reference: cosine with the reference as onnxruntime 1.x computes it on the same
+/// `model.onnx` (measured 2026-12-16). Every other sentence must reach 0.999.
+const INT8_SHORT_INPUTS: [(&str, f32); 2] = [("", 0.996_343_1), ("stuff", 0.997_924_5)];
+
+#[test]
+fn golden_embeddings_match_sentence_transformers() {
+    let Some(encoder) = load_for_tests() else {
+        return;
+    };
+    let path = shared_dir().join("models/minilm-reference.json");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let reference: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let sentences = reference["sentences"].as_array().unwrap();
+    let embeddings = reference["embeddings"].as_array().unwrap();
+    assert_eq!(sentences.len(), 44);
+    assert_eq!(encoder.dim(), 384);
+    let mut worst = (f32::INFINITY, String::new());
+    let mut all = Vec::new();
+    for (sentence, expected) in sentences.iter().zip(embeddings) {
+        let sentence = sentence.as_str().unwrap();
+        let expected: Vec<f32> = expected
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap() as f32)
+            .collect();
+        let got = encoder.embed_uncached(sentence).unwrap();
+        let norm = got.iter().map(|x| x * x).sum::<f32>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-4);
+        let c = cosine(&got, &expected);
+        all.push((c, sentence.to_owned()));
+        if c < worst.0 {
+            worst = (c, sentence.to_owned());
+        }
+    }
+    all.sort_by(|a, b| a.0.total_cmp(&b.0));
+    println!("golden MiniLM, lowest five: {:?}", &all[..5]);
+    println!(
+        "golden MiniLM: minimum cosine {:.6} ({:?}) over {} sentences",
+        worst.0,
+        worst.1,
+        sentences.len()
+    );
+    for (c, sentence) in &all {
+        match INT8_SHORT_INPUTS.iter().find(|(s, _)| s == sentence) {
+            // The int8 weights themselves, not our pipeline: onnxruntime gives the same.
+            Some((_, onnxruntime)) => assert!(
+                (c - onnxruntime).abs() < 1e-5,
+                "{sentence:?}: {c} vs onnxruntime {onnxruntime}"
+            ),
+            None => assert!(*c >= 0.999, "cosine {c} for {sentence:?}"),
+        }
+    }
+}
+
+#[test]
+fn cached_embeddings_equal_fresh_ones() {
+    let Some(encoder) = load_for_tests() else {
+        return;
+    };
+    let text = "a cached sentence about a red roof";
+    let fresh = encoder.embed_uncached(text).unwrap();
+    assert_eq!(encoder.embed(text).unwrap(), fresh);
+    assert_eq!(encoder.embed(text).unwrap(), fresh);
+    assert!(encoder.model_id().starts_with("minilm-8199be6f"));
+    // Truncation, not failure, past max_tokens.
+    let long = "tree ".repeat(600);
+    assert_eq!(encoder.embed_uncached(&long).unwrap().len(), 384);
+}
+
+#[test]
+fn missing_model_is_a_start_up_error_naming_the_fix() {
+    let config = TextEncoderConfig {
+        model: PathBuf::from("/nonexistent/model.onnx"),
+        ..TextEncoderConfig::default()
+    };
+    let message = MiniLmEncoder::load(&config).unwrap_err().to_string();
+    assert!(message.contains("/nonexistent/model.onnx"), "{message}");
+    assert!(message.contains("run scripts/fetch-models.sh"), "{message}");
+}

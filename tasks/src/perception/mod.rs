@@ -1,0 +1,25 @@
+//! Perception model traits and their backends.
+//!
+//! - [`TextEncoder`]: text to a unit vector; [`MiniLmEncoder`] runs all-MiniLM-L6-v2 through
+//!   tract and `tokenizers` (fetch it with `scripts/fetch-models.sh`), with an on-disk cache.
+//! - [`ImageEncoder`]: an image to a patch feature map ([`PatchFeatures`]);
+//!   [`TractImageEncoder`] runs a dense-feature ONNX model.
+//! - [`DepthPoseModel`]: the 3-D reconstruction network (F3DR): a batch of images to per-frame
+//!   depth, confidence, intrinsics and pose relative to the batch's first frame, up to scale.
+//!   Only the trait and its outputs exist so far.
+
+mod cache;
+mod depth_pose;
+mod image;
+mod minilm;
+mod model_file;
+mod text;
+mod tract_image;
+
+pub use cache::EmbeddingCache;
+pub use depth_pose::{DepthPoseModel, FrameReconstruction, PinholeIntrinsics};
+pub use image::{ImageEncoder, PatchFeatures, RgbImage};
+pub use minilm::MiniLmEncoder;
+pub use model_file::{FETCH_HINT, check_model_file, sha256_file};
+pub use text::{TextEncoder, cosine, l2_normalize};
+pub use tract_image::{TractImageEncoder, TractImageEncoderOptions};

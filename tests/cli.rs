@@ -1,0 +1,135 @@
+//! The `halo` binary as a user meets it: config checks, exit codes, the runtime demo.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn halo(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_halo"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
+
+fn scratch(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("halo-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn every_shipped_profile_is_valid() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("config");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let out = halo(&["config", "check", "--no-print", path.to_str().unwrap()]);
+            assert!(
+                out.status.success(),
+                "{}: {}",
+                path.display(),
+                String::from_utf8_lossy(&out.stderr)
+            );
+            checked += 1;
+        }
+    }
+    assert!(
+        checked >= 2,
+        "expected the shipped profiles in {}",
+        dir.display()
+    );
+}
+
+#[test]
+fn a_misspelt_key_exits_2_naming_file_and_key() {
+    let path = scratch("misspelt.toml", "[planner]\nregion_sise_m = 20\n");
+    let out = halo(&["config", "check", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains(path.to_str().unwrap()), "{stderr}");
+    assert!(stderr.contains("region_sise_m"), "{stderr}");
+    assert!(stderr.contains("did you mean `region_size_m`?"), "{stderr}");
+    assert!(
+        out.stdout.is_empty(),
+        "nothing is printed as effective config on error"
+    );
+}
+
+#[test]
+fn an_out_of_range_value_exits_2_with_what_was_expected() {
+    let path = scratch("negative.toml", "[planner]\nregion_size_m = -3\n");
+    let out = halo(&["config", "check", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "{}: planner.region_size_m: expected metres > 0, got -3",
+            path.display()
+        )),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn the_effective_config_is_printed_and_reloads() {
+    let out = halo(&["config", "check", "config/sim.toml"]);
+    assert!(out.status.success());
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(stdout.contains("temperature = 10.0"), "{stdout}");
+    let path = scratch("effective.toml", &stdout);
+    assert!(
+        halo(&["config", "check", "--no-print", path.to_str().unwrap()])
+            .status
+            .success()
+    );
+}
+
+#[test]
+fn the_virtual_demo_is_deterministic_and_writes_json() {
+    let run = |name: &str| {
+        let json =
+            std::env::temp_dir().join(format!("halo-demo-{}-{name}.json", std::process::id()));
+        let out = halo(&[
+            "runtime",
+            "demo",
+            "--virtual",
+            "--seconds",
+            "20",
+            "--config",
+            "config/demo.toml",
+            "--json",
+            json.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        (String::from_utf8(out.stdout).unwrap(), report)
+    };
+    let (table, report) = run("a");
+    assert!(table.contains("perceive_2hz"), "{table}");
+    assert_eq!(report["clock"], "virtual");
+    let tasks = report["tasks"].as_array().unwrap();
+    let control = tasks.iter().find(|t| t["name"] == "control_100hz").unwrap();
+    assert_eq!(control["releases"], 2001);
+    // perceive: 150 ms jobs, every 4th 600 ms (> its 500 ms period): misses, caught up.
+    let perceive = tasks.iter().find(|t| t["name"] == "perceive_2hz").unwrap();
+    assert!(perceive["deadline_misses"].as_u64().unwrap() > 0);
+    assert_eq!(perceive["skipped_releases"], 0);
+    let (_, again) = run("b");
+    let strip = |mut v: serde_json::Value| {
+        for t in v["tasks"].as_array_mut().unwrap() {
+            t.as_object_mut().unwrap().remove("compute"); // measured wall time
+            t.as_object_mut().unwrap().remove("budget_overruns"); // compares measured time
+        }
+        v
+    };
+    assert_eq!(strip(report), strip(again));
+}

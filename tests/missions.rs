@@ -1,0 +1,139 @@
+//! Whole missions on the virtual clock: the six Table II missions end within the time limit,
+//! and a seed always gives the same run.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use halo_sim::missions::mission;
+use halo_sim::run::{MissionResult, RunOptions, run_mission};
+use halo_tasks::config::HaloConfig;
+use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The sim profile plus the mission, with model paths anchored at the repository.
+fn config_for(name: &str, seed: u64) -> HaloConfig {
+    let m = mission(name).unwrap();
+    let mut toml = format!(
+        "[sim]\nworld = \"{}\"\nseed = {seed}\n[mission]\ntasks = [\n",
+        m.world.name()
+    );
+    for t in m.tasks {
+        let goals: Vec<String> = t.goals.iter().map(|g| format!("\"{g}\"")).collect();
+        toml += &format!(
+            "  {{ text = \"{}\", goals = [{}] }},\n",
+            t.text,
+            goals.join(", ")
+        );
+    }
+    toml += "]\n[mapping]\nbackend = \"cpu\"\n";
+    let profile = std::fs::read_to_string(root().join("config/sim.toml")).unwrap();
+    let no_files: &[&Path] = &[];
+    let mut config = HaloConfig::load_with_overrides(
+        ("config/sim.toml", &profile),
+        no_files,
+        &[("test", &toml)],
+    )
+    .unwrap();
+    let text = &mut config.perception.text_encoder;
+    text.model = root().join(&text.model);
+    text.tokenizer = root().join(&text.tokenizer);
+    text.cache_dir = std::env::temp_dir().join("halo-test-embedding-cache");
+    config
+}
+
+fn encoder(config: &HaloConfig) -> Option<Arc<dyn TextEncoder>> {
+    match MiniLmEncoder::load(&config.perception.text_encoder) {
+        Ok(e) => Some(Arc::new(e)),
+        Err(e) if std::env::var_os("CI").is_none() => {
+            eprintln!("SKIPPED: {e} (set CI to make this a failure)");
+            None
+        }
+        Err(e) => panic!("{e}"),
+    }
+}
+
+fn run(name: &str, seed: u64, out: Option<PathBuf>) -> Option<MissionResult> {
+    let config = config_for(name, seed);
+    let text = encoder(&config)?;
+    let options = RunOptions {
+        out_dir: out,
+        mission_name: name.to_owned(),
+        progress: None,
+    };
+    Some(run_mission(&config, text, options).unwrap())
+}
+
+#[test]
+fn table_ii_missions_end_within_the_time_limit() {
+    for name in [
+        "polycity-easy",
+        "polycity-medium",
+        "polycity-hard",
+        "forest-easy",
+        "forest-medium",
+        "forest-hard",
+    ] {
+        let Some(r) = run(name, 0, None) else { return };
+        let m = mission(name).unwrap();
+        eprintln!(
+            "{name}: success {} mean CR {:.3} sim {:.0} s wall {:.1} s ({:.0}x)",
+            r.success, r.mean_cr, r.sim_time_s, r.wall_time_s, r.realtime_factor
+        );
+        assert_eq!(
+            r.tasks.len(),
+            m.tasks.len(),
+            "{name}: every task gets a result"
+        );
+        assert!(r.sim_time_s <= 1801.0, "{name}: ran {} s", r.sim_time_s);
+        for t in &r.tasks {
+            eprintln!(
+                "  {:<40} {} CR {:.3} ({})",
+                t.text, t.success, t.cr, t.reason
+            );
+            assert!(!t.reason.is_empty());
+            assert!(t.cr >= 0.0 && t.cr <= 1.0);
+            if t.success {
+                assert!(t.cr > 0.0, "{name}: a found task has a positive CR");
+            }
+        }
+        assert!(r.frames_fused > 0);
+        assert!(r.deadlines.stop_reason.is_some());
+    }
+}
+
+/// result.json without the fields that measure the machine rather than the run.
+fn deterministic_part(path: &Path) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let o = v.as_object_mut().unwrap();
+    o.remove("wall_time_s");
+    o.remove("realtime_factor");
+    for task in o["deadlines"]["tasks"].as_array_mut().unwrap() {
+        let t = task.as_object_mut().unwrap();
+        t.remove("compute");
+        t.remove("budget_overruns");
+    }
+    v
+}
+
+#[test]
+fn the_same_seed_gives_the_same_result() {
+    let base = std::env::temp_dir().join(format!("halo-determinism-{}", std::process::id()));
+    let (a, b) = (base.join("a"), base.join("b"));
+    if run("polycity-easy", 3, Some(a.clone())).is_none() {
+        return;
+    }
+    run("polycity-easy", 3, Some(b.clone())).unwrap();
+    let (ra, rb) = (
+        deterministic_part(&a.join("result.json")),
+        deterministic_part(&b.join("result.json")),
+    );
+    assert_eq!(ra, rb);
+    assert!(a.join("final_map.png").is_file());
+    assert!(a.join("task1.png").is_file());
+    std::fs::remove_dir_all(&base).unwrap();
+}
