@@ -105,6 +105,48 @@ fn table_ii_missions_end_within_the_time_limit() {
     }
 }
 
+#[test]
+fn a_mission_that_cannot_finish_ends_with_a_reason() {
+    // PolyCity has no lake: the oracle never fires, and the run must end at the limit.
+    let mut config = config_for("polycity-easy", 1);
+    config.mission.tasks = vec![halo_tasks::config::TaskConfig {
+        text: "find a lake".to_owned(),
+        goals: vec!["lake".to_owned()],
+    }];
+    config.mission.time_limit_s = 60.0;
+    let Some(text) = encoder(&config) else { return };
+    let options = RunOptions {
+        out_dir: None,
+        mission_name: "no-lake".to_owned(),
+        progress: None,
+    };
+    let r = run_mission(&config, text, options).unwrap();
+    assert!(!r.success);
+    assert_eq!(r.tasks.len(), 1);
+    assert!(!r.tasks[0].success);
+    assert_eq!(r.tasks[0].cr, 0.0);
+    assert!(
+        r.tasks[0].reason == "time limit" || r.tasks[0].reason.starts_with("exhausted"),
+        "{}",
+        r.tasks[0].reason
+    );
+    assert!(r.sim_time_s <= 62.0, "{}", r.sim_time_s);
+}
+
+#[test]
+fn a_misspelt_goal_class_is_refused_by_name() {
+    let mut config = config_for("polycity-easy", 0);
+    config.mission.tasks[0].goals = vec!["blue_carr".to_owned()];
+    let Some(text) = encoder(&config) else { return };
+    let options = RunOptions {
+        out_dir: None,
+        mission_name: "typo".to_owned(),
+        progress: None,
+    };
+    let e = run_mission(&config, text, options).unwrap_err().to_string();
+    assert!(e.contains("blue_carr"), "{e}");
+}
+
 /// result.json without the fields that measure the machine rather than the run.
 fn deterministic_part(path: &Path) -> serde_json::Value {
     let mut v: serde_json::Value =

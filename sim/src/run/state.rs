@@ -173,7 +173,12 @@ impl MissionState {
         let start = here.position_in_world.truncate();
         let mut goals_m = Vec::new();
         for goal in &task.goals {
+            // A misspelt class would make the oracle wait for the time limit: refuse it.
+            self.world.class_id(goal)?;
             goals_m.extend(self.world.instances_of(goal).map(|i| i.centroid.to_array()));
+        }
+        if goals_m.is_empty() && !task.goals.is_empty() {
+            tracing::warn!(goals = ?task.goals, "no instance of the goal classes in this world");
         }
         let nearest = goals_m
             .iter()
