@@ -4,8 +4,20 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// The binary, through `HALO_TEST_RUNNER` when set (e.g. `qemu-aarch64 -L /` for the
+/// cross tests: cargo's target runner wraps test executables, not what they spawn).
 fn halo(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_halo"))
+    let runner = std::env::var("HALO_TEST_RUNNER").unwrap_or_default();
+    let mut words = runner.split_whitespace();
+    let mut command = match words.next() {
+        Some(program) => {
+            let mut c = Command::new(program);
+            c.args(words).arg(env!("CARGO_BIN_EXE_halo"));
+            c
+        }
+        None => Command::new(env!("CARGO_BIN_EXE_halo")),
+    };
+    command
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()

@@ -5,7 +5,9 @@
 //
 // Storage is addressed by slot (rows[slot * row_words ..]), so a tiled map can
 // hand over a slot per touched cell. Rows are u32 words: f32 bits, or two f16
-// packed with pack2x16float (shader-f16 is not available everywhere).
+// packed by shared/half.wgsl (shader-f16 is not available everywhere).
+
+//!include shared/half.wgsl
 
 struct EmaParams {
     dim: u32,
@@ -79,13 +81,13 @@ fn ema_f16(
             }
             var s = m;
             if seen {
-                s = params.keep * unpack2x16float(rows[row + w]) + params.alpha * m;
+                s = params.keep * unpack_half2(rows[row + w]) + params.alpha * m;
             }
             if d + 1u >= params.dim {
                 // Padding half of an odd-length row stays zero.
                 s.y = 0.0;
             }
-            rows[row + w] = pack2x16float(s);
+            rows[row + w] = pack_half2(s);
         }
         workgroupBarrier();
         if lid == 0u {

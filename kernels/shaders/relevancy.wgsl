@@ -3,6 +3,8 @@
 // softmax(temperature * cos) or the plain task cosine. Never-observed cells
 // score 0. CPU twin: src/cpu/relevancy.rs.
 
+//!include shared/half.wgsl
+
 struct RelevancyParams {
     dim: u32,
     // Words per row: dim for f32, ceil(dim / 2) for packed f16.
@@ -71,7 +73,7 @@ fn relevancy(
         let row = c * params.row_words;
         if params.f16_rows != 0u {
             for (var w = lid; w < params.row_words; w += REL_THREADS) {
-                let pair = unpack2x16float(rows[row + w]);
+                let pair = unpack_half2(rows[row + w]);
                 accumulate(&acc, pair.x, 2u * w);
                 if 2u * w + 1u < params.dim {
                     accumulate(&acc, pair.y, 2u * w + 1u);

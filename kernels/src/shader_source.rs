@@ -16,6 +16,10 @@ pub const SHARED: &[(&str, &str)] = &[
         "shared/grid.wgsl",
         include_str!("../shaders/shared/grid.wgsl"),
     ),
+    (
+        "shared/half.wgsl",
+        include_str!("../shaders/shared/half.wgsl"),
+    ),
 ];
 
 /// Kernel shaders by stem (the CPU twin lives in `src/cpu/<stem>.rs`).

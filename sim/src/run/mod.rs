@@ -103,6 +103,7 @@ pub fn run_mission(
         dim,
         config.mapping.feature_storage,
         config.mapping.ema_alpha as f32,
+        config.mapping.max_feature_mib as usize * 1024 * 1024,
     );
     let encoder = SimImageEncoder::new(
         &world,

@@ -40,6 +40,9 @@ pub struct MappingConfig {
     pub feature_storage: FeatureStorage,
     /// Side of a square feature tile, allocated on first touch.
     pub tile_cells: u32,
+    /// Cap on feature storage, MiB (0 = none): tiles past it are refused and counted, their
+    /// cells stay known without features.
+    pub max_feature_mib: u32,
     pub backend: KernelBackend,
     pub geometry: GeometrySource,
     /// Image gating: frames at this rate, kept only after this much motion.
@@ -55,6 +58,7 @@ impl Default for MappingConfig {
             ema_alpha: 0.1,
             feature_storage: FeatureStorage::F16,
             tile_cells: 64,
+            max_feature_mib: 0,
             backend: KernelBackend::Auto,
             geometry: GeometrySource::Truth,
             frame_rate_hz: 2.0,

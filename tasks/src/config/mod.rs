@@ -24,7 +24,7 @@ pub use check::{Checker, Validate};
 pub use link::{CommandMode, FailsafeAction, LinkConfig, SigningConfig};
 pub use mapping::{FeatureStorage, FrontierConfig, GeometrySource, KernelBackend, MappingConfig};
 pub use mission::{MissionConfig, TaskConfig, TerminationKind};
-pub use perception::{PerceptionConfig, RelevancyConfig, TextEncoderConfig};
+pub use perception::{Accelerator, PerceptionConfig, RelevancyConfig, TextEncoderConfig};
 pub use planner::{PLANNERS, PlannerConfig};
 pub use runtime::{DemoConfig, DemoTask, RuntimeSection, SystemQueues, SystemTasks};
 pub use sim::{GpsNoiseConfig, ImuNoiseConfig, SimConfig, SimImageEncoderConfig, WORLDS};

@@ -26,6 +26,9 @@ pub struct FeatureTiles {
     allocated_tiles: usize,
     rows: Rows,
     observed: Vec<bool>,
+    /// Tiles beyond this are not allocated (the onboard memory cap); `usize::MAX` = none.
+    max_tiles: usize,
+    refused_cells: u64,
 }
 
 impl FeatureTiles {
@@ -45,7 +48,30 @@ impl FeatureTiles {
                 FeatureStorage::F32 => Rows::F32(Vec::new()),
             },
             observed: Vec::new(),
+            max_tiles: usize::MAX,
+            refused_cells: 0,
         }
+    }
+
+    /// Caps feature storage at `max_bytes`: tiles that would pass it are refused (their cells
+    /// stay known, without features) and counted.
+    pub fn with_max_bytes(mut self, max_bytes: usize) -> Self {
+        let scalar = match self.rows {
+            Rows::F16(_) => 2,
+            Rows::F32(_) => 4,
+        };
+        let per_tile = (self.tile_cells * self.tile_cells) as usize * (self.dim * scalar + 1);
+        self.max_tiles = max_bytes / per_tile.max(1);
+        self
+    }
+
+    pub fn is_capped(&self) -> bool {
+        self.max_tiles != usize::MAX
+    }
+
+    /// Cells whose feature was dropped because the cap was reached.
+    pub fn refused_cells(&self) -> u64 {
+        self.refused_cells
     }
 
     pub fn dim(&self) -> usize {
@@ -66,10 +92,15 @@ impl FeatureTiles {
         (first != NO_TILE).then(|| first + offset)
     }
 
-    /// The storage row of `cell`, allocating its tile (zeroed, unobserved) if needed.
-    pub fn slot_or_allocate(&mut self, cell: u32) -> u32 {
+    /// The storage row of `cell`, allocating its tile (zeroed, unobserved) if needed; `None`
+    /// when that would pass the memory cap.
+    pub fn slot_or_allocate(&mut self, cell: u32) -> Option<u32> {
         let (tile, offset) = self.tile_and_offset(cell);
         if self.first_slot_of_tile[tile] == NO_TILE {
+            if self.allocated_tiles >= self.max_tiles {
+                self.refused_cells += 1;
+                return None;
+            }
             let per_tile = (self.tile_cells * self.tile_cells) as usize;
             let first = self.observed.len();
             self.observed.resize(first + per_tile, false);
@@ -81,7 +112,7 @@ impl FeatureTiles {
             self.first_slot_of_tile[tile] = first as u32;
             self.allocated_tiles += 1;
         }
-        self.first_slot_of_tile[tile] + offset
+        Some(self.first_slot_of_tile[tile] + offset)
     }
 
     /// Whether the cell has ever received a feature.
@@ -131,7 +162,24 @@ impl FeatureTiles {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
+
+    #[test]
+    fn the_memory_cap_refuses_tiles_past_it() {
+        // Two 16 x 16 tiles of D = 4 f16 rows: 2 * 256 * (8 + 1) bytes.
+        let mut tiles =
+            FeatureTiles::new(&grid(), 16, 4, FeatureStorage::F16).with_max_bytes(2 * 256 * 9);
+        assert!(tiles.slot_or_allocate(0).is_some());
+        assert!(tiles.slot_or_allocate(16).is_some());
+        assert_eq!(tiles.slot_or_allocate(32), None);
+        assert_eq!(
+            tiles.slot_or_allocate(1),
+            Some(1),
+            "allocated tiles still take cells"
+        );
+        assert_eq!((tiles.allocated_tiles(), tiles.refused_cells()), (2, 1));
+    }
 
     fn grid() -> GridGeometry {
         GridGeometry {
@@ -148,13 +196,13 @@ mod tests {
         let mut tiles = FeatureTiles::new(&grid(), 64, 8, FeatureStorage::F16);
         assert_eq!(tiles.allocated_tiles(), 0);
         assert_eq!(tiles.slot(5), None);
-        let a = tiles.slot_or_allocate(5);
-        let b = tiles.slot_or_allocate(6);
+        let a = tiles.slot_or_allocate(5).unwrap();
+        let b = tiles.slot_or_allocate(6).unwrap();
         assert_eq!((a, b), (5, 6));
         assert_eq!(tiles.allocated_tiles(), 1);
         // A cell in the last, partial tile (x 192..200, y 128..130).
         let far = 129 * 200 + 199;
-        let s = tiles.slot_or_allocate(far);
+        let s = tiles.slot_or_allocate(far).unwrap();
         assert_eq!(tiles.allocated_tiles(), 2);
         // Second tile allocated: its first slot is 64 * 64; the cell is at row 1, column 7 in it.
         assert_eq!(s, 64 * 64 + 64 + 7);

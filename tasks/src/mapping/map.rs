@@ -32,26 +32,34 @@ pub struct SemanticMap {
     backprojection: Backprojection,
     fused: FusedCells,
     slots: Vec<u32>,
+    kept_means: Vec<f32>,
 }
 
 impl SemanticMap {
+    /// `max_feature_bytes` caps the feature tiles (0 = no cap).
     pub fn new(
         geometry: GridGeometry,
         tile_cells: u32,
         dim: usize,
         storage: FeatureStorage,
         alpha: f32,
+        max_feature_bytes: usize,
     ) -> Self {
+        let mut features = FeatureTiles::new(&geometry, tile_cells, dim, storage);
+        if max_feature_bytes > 0 {
+            features = features.with_max_bytes(max_feature_bytes);
+        }
         Self {
             known: vec![0; geometry.mask_words()],
             known_cells: 0,
-            features: FeatureTiles::new(&geometry, tile_cells, dim, storage),
+            features,
             geometry,
             alpha,
             update_boxes: Vec::new(),
             backprojection: Backprojection::default(),
             fused: FusedCells::default(),
             slots: Vec::new(),
+            kept_means: Vec::new(),
         }
     }
 
@@ -135,19 +143,31 @@ impl SemanticMap {
             &mut self.fused,
         )?;
         self.slots.clear();
-        for &cell in &self.fused.cells {
-            self.slots.push(self.features.slot_or_allocate(cell));
+        self.kept_means.clear();
+        let dim = self.features.dim();
+        // Only when some cell may be refused by the memory cap are the kept means copied out.
+        let capped = self.features.is_capped()
+            && self
+                .fused
+                .cells
+                .iter()
+                .any(|&c| self.features.slot(c).is_none());
+        for (t, &cell) in self.fused.cells.iter().enumerate() {
+            if let Some(slot) = self.features.slot_or_allocate(cell) {
+                self.slots.push(slot);
+                if capped {
+                    self.kept_means
+                        .extend_from_slice(&self.fused.means[t * dim..(t + 1) * dim]);
+                }
+            }
         }
-        let dim = self.features.dim() as u32;
+        let means = if capped {
+            &self.kept_means
+        } else {
+            &self.fused.means
+        };
         let (store, observed) = self.features.store_mut();
-        kernels.ema_update(
-            &self.fused.means,
-            dim,
-            &self.slots,
-            store,
-            observed,
-            self.alpha,
-        )?;
+        kernels.ema_update(means, dim as u32, &self.slots, store, observed, self.alpha)?;
         let newly_known = self.count_known_in(&update_box) - before;
         self.known_cells += newly_known;
         self.update_boxes.push(update_box);

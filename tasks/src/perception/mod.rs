@@ -13,6 +13,7 @@ mod depth_pose;
 mod image;
 mod minilm;
 mod model_file;
+mod runtime;
 mod text;
 mod tract_image;
 

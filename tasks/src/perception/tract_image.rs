@@ -6,14 +6,15 @@
 //! Each patch feature is L2-normalised.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use tract_onnx::prelude::*;
 
 use super::image::{ImageEncoder, PatchFeatures, RgbImage};
 use super::model_file::check_model_file;
+use super::runtime::prepare;
 use super::text::l2_normalize;
 use crate::Error;
+use crate::config::Accelerator;
 
 /// How to feed and read the model.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,10 +28,11 @@ pub struct TractImageEncoderOptions {
     pub std: [f32; 3],
     /// Leading non-patch tokens in a token-layout output.
     pub skip_tokens: usize,
+    pub accelerator: Accelerator,
 }
 
 pub struct TractImageEncoder {
-    plan: Arc<TypedRunnableModel>,
+    plan: Box<dyn Runnable>,
     options: TractImageEncoderOptions,
     dim: usize,
     channels_first: bool,
@@ -58,7 +60,7 @@ impl TractImageEncoder {
         let typed = tract_onnx::onnx()
             .model_for_path(path)
             .and_then(|m| m.with_input_fact(0, f32::fact([1, 3, h, w]).into()))
-            .and_then(|m| m.into_optimized())
+            .and_then(|m| m.into_typed())
             .map_err(model_err)?;
         let out_shape: Vec<usize> = typed
             .output_fact(0)
@@ -85,7 +87,9 @@ impl TractImageEncoder {
                 });
             }
         };
-        let plan = typed.into_runnable().map_err(model_err)?;
+        let plan = prepare(typed, options.accelerator, &path.display().to_string())
+            .map_err(model_err)?
+            .plan;
         Ok(Self {
             plan,
             options: options.clone(),

@@ -7,20 +7,21 @@
 //! at `max_tokens` (256). Int8 runs ~5x slower than fp32 in tract, hence the cache.
 
 use std::collections::HashMap;
-use std::sync::Arc;
 
 use tokenizers::{Tokenizer, TruncationParams};
 use tract_onnx::prelude::*;
 
 use super::cache::EmbeddingCache;
 use super::model_file::check_model_file;
+use super::runtime::prepare;
 use super::text::{TextEncoder, l2_normalize};
 use crate::Error;
 use crate::config::TextEncoderConfig;
 
 /// The sentence encoder. Cheap to share (`&self` everywhere).
 pub struct MiniLmEncoder {
-    plan: Arc<TypedRunnableModel>,
+    plan: Box<dyn Runnable>,
+    runtime: &'static str,
     /// Index into the run inputs of input_ids, attention_mask, token_type_ids (if present).
     input_slots: [Option<usize>; 3],
     input_count: usize,
@@ -38,6 +39,7 @@ impl std::fmt::Debug for MiniLmEncoder {
             .field("model", &self.model_name)
             .field("model_id", &self.model_id)
             .field("dim", &self.dim)
+            .field("runtime", &self.runtime)
             .finish()
     }
 }
@@ -102,10 +104,8 @@ impl MiniLmEncoder {
                 path: model_path.to_owned(),
                 reason: "output has no fixed feature dimension".to_owned(),
             })?;
-        let plan = typed
-            .set_symbols(&batch)
-            .and_then(|m| m.into_optimized())
-            .and_then(|m| m.into_runnable())
+        let typed = typed.set_symbols(&batch).map_err(model_err)?;
+        let prepared = prepare(typed, config.accelerator, &model_path.display().to_string())
             .map_err(model_err)?;
 
         let mut tokenizer = Tokenizer::from_file(&config.tokenizer).map_err(|e| Error::Model {
@@ -126,7 +126,8 @@ impl MiniLmEncoder {
         let model_id = format!("minilm-{}", &model_sha[..16]);
         let cache = EmbeddingCache::new(&config.cache_dir, &model_id, dim);
         Ok(Self {
-            plan,
+            plan: prepared.plan,
+            runtime: prepared.runtime,
             input_slots,
             input_count: inputs.len(),
             output_slot,
@@ -237,7 +238,8 @@ pub(crate) fn load_for_tests() -> Option<MiniLmEncoder> {
     let config = TextEncoderConfig {
         model: root.join(&defaults.model),
         tokenizer: root.join(&defaults.tokenizer),
-        cache_dir: std::env::temp_dir().join("halo-test-embedding-cache"),
+        cache_dir: std::env::temp_dir()
+            .join(format!("halo-test-embedding-cache-{}", std::process::id())),
         ..defaults
     };
     match MiniLmEncoder::load(&config) {

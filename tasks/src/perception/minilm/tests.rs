@@ -84,6 +84,27 @@ fn cached_embeddings_equal_fresh_ones() {
 }
 
 #[test]
+fn cuda_without_a_driver_falls_back_to_the_cpu() {
+    let Some(cpu) = load_for_tests() else { return };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let defaults = TextEncoderConfig::default();
+    let config = TextEncoderConfig {
+        model: root.join(&defaults.model),
+        tokenizer: root.join(&defaults.tokenizer),
+        accelerator: crate::config::Accelerator::Cuda,
+        ..defaults
+    };
+    let cuda = MiniLmEncoder::load(&config).unwrap();
+    let text = "a bridge over a river";
+    let (a, b) = (
+        cpu.embed_uncached(text).unwrap(),
+        cuda.embed_uncached(text).unwrap(),
+    );
+    // On a machine with a driver the CUDA kernels may round differently.
+    assert!(cosine(&a, &b) > 0.9999, "{}", cosine(&a, &b));
+}
+
+#[test]
 fn missing_model_is_a_start_up_error_naming_the_fix() {
     let config = TextEncoderConfig {
         model: PathBuf::from("/nonexistent/model.onnx"),

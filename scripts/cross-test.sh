@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# Builds the workspace for the Jetson Orin (aarch64-unknown-linux-gnu) and runs its tests
+# under qemu-user, with the arm64 lavapipe so the WGSL kernels run too. Also run by .ci/run.
+#
+#   bash scripts/cross-test.sh            # install what is missing, build, test
+#   bash scripts/cross-test.sh --build    # also cargo build --release for the target
+set -euo pipefail
+repo_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$repo_root"
+target=aarch64-unknown-linux-gnu
+
+sudo_cmd=()
+[[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
+missing=()
+need() { dpkg -s "$1" >/dev/null 2>&1 || missing+=("$1"); }
+need gcc-aarch64-linux-gnu
+need qemu-user
+need libc6:arm64
+need mesa-vulkan-drivers:arm64
+need libvulkan1:arm64
+if ((${#missing[@]})); then
+    echo "cross-test: installing ${missing[*]}"
+    dpkg --print-foreign-architectures | grep -qx arm64 || "${sudo_cmd[@]}" dpkg --add-architecture arm64
+    "${sudo_cmd[@]}" apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+rustup target list --installed | grep -qx "$target" || rustup target add "$target"
+
+# Linker and runner for the target. `-L /`: the arm64 packages live in Debian's multiarch
+# paths under /, where the loader and lavapipe's ICD file are; with -L /usr/aarch64-linux-gnu
+# wgpu hangs looking for the Vulkan ICD.
+export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_LINKER=aarch64-linux-gnu-gcc
+export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUNNER="qemu-aarch64 -L /"
+export CC_aarch64_unknown_linux_gnu=aarch64-linux-gnu-gcc
+# tests/cli.rs spawns the halo binary itself; cargo's runner only wraps test executables.
+export HALO_TEST_RUNNER="qemu-aarch64 -L /"
+
+# Too heavy for instruction-by-instruction emulation, each with its reason:
+skip=(
+    # Six whole Table II missions plus determinism reruns: ~2 min native, hours under qemu.
+    # The same code paths run in the unit tests of mapping, frontiers, planning and sim.
+    --skip table_ii_missions_end_within_the_time_limit
+    --skip the_same_seed_gives_the_same_result
+)
+
+start=$(date +%s)
+# With `cuda`: tract-cuda must build for the Orin, and (no driver under qemu) fall back.
+cargo test --workspace --locked --features cuda --target "$target" --no-run
+built=$(date +%s)
+cargo test --workspace --locked --features cuda --target "$target" --no-fail-fast -- "${skip[@]}"
+tested=$(date +%s)
+echo "cross-test: build $((built - start)) s, tests under qemu $((tested - built)) s"
+
+if [[ "${1:-}" == "--build" ]]; then
+    cargo build --release --locked --features cuda --target "$target"
+    ls -l "target/$target/release/halo"
+fi
