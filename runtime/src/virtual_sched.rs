@@ -92,8 +92,7 @@ impl VirtualScheduler {
         while !self.stop.is_stopped() && self.now_ns <= end_ns {
             self.clock.advance_to(self.now_ns);
             self.release_due();
-            let ran = self.dispatch_ready();
-            jobs_this_instant = if ran > 0 { jobs_this_instant + ran } else { 0 };
+            jobs_this_instant += self.dispatch_ready();
             if jobs_this_instant > MAX_JOBS_PER_INSTANT {
                 self.stop.stop(format!(
                     "more than {MAX_JOBS_PER_INSTANT} zero-time jobs at t = {} ns: tasks release each other forever",
@@ -108,7 +107,11 @@ impl VirtualScheduler {
                 continue; // jobs just published input visible now: stay at this instant
             }
             match self.next_event_after(self.now_ns) {
-                Some(next) => self.now_ns = next,
+                Some(next) => {
+                    // The guard counts jobs at one instant only: time moved on.
+                    self.now_ns = next;
+                    jobs_this_instant = 0;
+                }
                 None => {
                     self.stop.stop("nothing left to run");
                     break;

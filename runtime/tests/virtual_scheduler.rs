@@ -322,3 +322,22 @@ fn the_report_counts_queue_overflow() {
     );
     assert!(report.to_json().contains("\"unread\""));
 }
+
+/// The runaway guard (100,000 zero-time jobs at one instant) counts one instant, not a run:
+/// a long run of ordinary jobs must go on.
+#[test]
+fn a_long_run_is_not_mistaken_for_a_runaway() {
+    let mut graph = TaskGraph::new(10, MissAction::Log);
+    graph
+        .periodic(
+            spec("fast", 1.0, None, OverrunPolicy::Skip),
+            |_: &mut JobContext<'_>| {},
+        )
+        .unwrap();
+    let report = VirtualScheduler::new(graph, 1).run_until(200_000 * MS);
+    assert_eq!(
+        report.tasks[0].releases, 200_001,
+        "{:?}",
+        report.stop_reason
+    );
+}
