@@ -145,3 +145,35 @@ fn the_virtual_demo_is_deterministic_and_writes_json() {
     };
     assert_eq!(strip(report), strip(again));
 }
+
+#[test]
+fn a_missions_file_layers_each_entry_over_its_builtin() {
+    if !Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models/minilm/model.onnx")
+        .is_file()
+        && std::env::var_os("CI").is_none()
+    {
+        eprintln!("SKIPPED: models/ absent (set CI to make this a failure)");
+        return;
+    }
+    let path = scratch(
+        "missions.toml",
+        "[[missions]]\nname = \"short\"\nbuiltin = \"forest-easy\"\nseed = 1\n",
+    );
+    let out = halo(&[
+        "-q",
+        "sim",
+        "--missions",
+        path.to_str().unwrap(),
+        "--time-limit",
+        "60",
+        "--no-progress",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("== short (forest seed 1, planner halo) =="),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("find a house along the trail"), "{stdout}");
+}

@@ -83,6 +83,8 @@ pub struct RunArgs {
 struct MissionLayer {
     name: String,
     toml: String,
+    /// Keys layered over `toml` (a missions-file entry over its builtin).
+    overrides: String,
 }
 
 fn quoted(s: &str) -> String {
@@ -127,6 +129,7 @@ fn builtin(name: &str) -> anyhow::Result<MissionLayer> {
         })
         .collect();
     Ok(MissionLayer {
+        overrides: String::new(),
         name: m.name.to_owned(),
         toml: format!(
             "[sim]\nworld = {}\n{}",
@@ -179,8 +182,10 @@ fn missions_file(path: &Path) -> anyhow::Result<Vec<MissionLayer>> {
         if let Some(seed) = entry.seed {
             sim += &format!("seed = {seed}\n");
         }
+        // The entry's own keys are a second layer over the builtin, so tables never repeat.
+        let mut overrides = String::new();
         if !sim.is_empty() {
-            toml = format!("{toml}\n[sim]\n{sim}");
+            overrides = format!("[sim]\n{sim}");
         }
         if !entry.tasks.is_empty() {
             let tasks: Vec<(String, Vec<String>)> = entry
@@ -188,11 +193,15 @@ fn missions_file(path: &Path) -> anyhow::Result<Vec<MissionLayer>> {
                 .iter()
                 .map(|t| (t.text.clone(), t.goals.clone()))
                 .collect();
-            toml = format!("{toml}\n{}", tasks_toml(&tasks));
+            overrides += &tasks_toml(&tasks);
+        }
+        if toml.is_empty() {
+            toml = std::mem::take(&mut overrides);
         }
         out.push(MissionLayer {
             name: entry.name.clone(),
             toml,
+            overrides,
         });
     }
     anyhow::ensure!(!out.is_empty(), "{}: no [[missions]]", path.display());
@@ -259,6 +268,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
         (Some(name), _) => vec![builtin(name)?],
         (None, Some(path)) => missions_file(path)?,
         (None, None) => vec![MissionLayer {
+            overrides: String::new(),
             name: if args.task.is_empty() {
                 "default".to_owned()
             } else {
@@ -276,6 +286,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
             &args.configs,
             &[
                 (&format!("mission {}", m.name), &m.toml),
+                (&format!("mission {} (entry)", m.name), &m.overrides),
                 ("command-line flags", &flags),
             ],
         )?;
