@@ -355,11 +355,11 @@ fn in_cyclic_order(x: usize, y: usize, z: usize) -> bool {
     x != y && y != z && z != x && descents == 1
 }
 
-/// Fixed-seed generator for kicks: reproducible and without dependencies.
-struct SplitMix64(u64);
+/// Fixed-seed generator for kicks (and the tests' instances): reproducible, no dependencies.
+pub(super) struct SplitMix64(pub(super) u64);
 
 impl SplitMix64 {
-    fn next(&mut self) -> u64 {
+    pub(super) fn next(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -370,5 +370,11 @@ impl SplitMix64 {
     /// Uniform enough in `0..bound` for choosing cut points (bound is small).
     fn below(&mut self, bound: usize) -> usize {
         (self.next() % bound as u64) as usize
+    }
+
+    /// Uniform in [0, 1).
+    #[cfg(test)]
+    pub(super) fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
 }

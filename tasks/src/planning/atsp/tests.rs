@@ -2,22 +2,8 @@
 
 use super::*;
 
-/// Seeded generator, so every failing instance can be rebuilt from its seed.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+/// Seeded, so every failing instance can be rebuilt from its seed.
+use super::heuristic::SplitMix64;
 
 /// Every entry independent in [0, 100): no triangle inequality, strongly asymmetric.
 fn uniform(n: usize, seed: u64) -> CostMatrix {
