@@ -18,6 +18,9 @@ pub enum Error {
     /// The planner was given something it cannot plan over.
     #[error("planner: {0}")]
     Planner(String),
+    /// The flight link's plan, fence or waypoint graph cannot be used.
+    #[error("flight link: {0}")]
+    Link(String),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
