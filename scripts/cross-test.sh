@@ -34,6 +34,8 @@ export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUNNER="qemu-aarch64 -L /"
 export CC_aarch64_unknown_linux_gnu=aarch64-linux-gnu-gcc
 # tests/cli.rs spawns the halo binary itself; cargo's runner only wraps test executables.
 export HALO_TEST_RUNNER="qemu-aarch64 -L /"
+# The geofence property test runs 10^6 planner outputs natively; 10^5 under emulation.
+export HALO_GUARD_CASES=100000
 
 # Too heavy for instruction-by-instruction emulation, each with its reason:
 skip=(
@@ -41,6 +43,9 @@ skip=(
     # The same code paths run in the unit tests of mapping, frontiers, planning and sim.
     --skip table_ii_missions_end_within_the_time_limit
     --skip the_same_seed_gives_the_same_result
+    # Fifteen short missions through the CLI (table2, resume, two shards, merge): ~25 s
+    # native, tens of minutes under qemu; the experiment's pieces have unit tests that run.
+    --skip a_small_table2_writes_its_tables_and_plots_resumes_and_merges
 )
 
 start=$(date +%s)

@@ -8,7 +8,9 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
-    cli::logging::init(args.verbose, args.quiet);
+    // Hundreds of runs: their per-task log lines would bury the progress; -v brings them back.
+    let quiet = args.quiet || (args.verbose == 0 && args.command.is_batch());
+    cli::logging::init(args.verbose, quiet);
     match cli::run(args.command) {
         Ok(code) => code,
         Err(error) => {

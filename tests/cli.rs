@@ -1,36 +1,11 @@
 //! The `halo` binary as a user meets it: config checks, exit codes, the runtime demo.
 #![allow(clippy::unwrap_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-/// The binary, through `HALO_TEST_RUNNER` when set (e.g. `qemu-aarch64 -L /` for the
-/// cross tests: cargo's target runner wraps test executables, not what they spawn).
-fn halo(args: &[&str]) -> Output {
-    let runner = std::env::var("HALO_TEST_RUNNER").unwrap_or_default();
-    let mut words = runner.split_whitespace();
-    let mut command = match words.next() {
-        Some(program) => {
-            let mut c = Command::new(program);
-            c.args(words).arg(env!("CARGO_BIN_EXE_halo"));
-            c
-        }
-        None => Command::new(env!("CARGO_BIN_EXE_halo")),
-    };
-    command
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap()
-}
+use std::path::Path;
 
-fn scratch(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("halo-cli-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
-    std::fs::write(&path, text).unwrap();
-    path
-}
+use common::{halo, scratch};
 
 #[test]
 fn every_shipped_profile_is_valid() {
@@ -148,12 +123,7 @@ fn the_virtual_demo_is_deterministic_and_writes_json() {
 
 #[test]
 fn a_missions_file_layers_each_entry_over_its_builtin() {
-    if !Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("models/minilm/model.onnx")
-        .is_file()
-        && std::env::var_os("CI").is_none()
-    {
-        eprintln!("SKIPPED: models/ absent (set CI to make this a failure)");
+    if !common::models_present() {
         return;
     }
     let path = scratch(

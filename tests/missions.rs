@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use halo_sim::missions::mission;
+use halo_sim::missions::{TABLE_II, mission};
 use halo_sim::run::{MissionResult, RunOptions, run_mission};
 use halo_tasks::config::HaloConfig;
 use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
@@ -69,14 +69,7 @@ fn run(name: &str, seed: u64, out: Option<PathBuf>) -> Option<MissionResult> {
 
 #[test]
 fn table_ii_missions_end_within_the_time_limit() {
-    for name in [
-        "polycity-easy",
-        "polycity-medium",
-        "polycity-hard",
-        "forest-easy",
-        "forest-medium",
-        "forest-hard",
-    ] {
+    for name in TABLE_II {
         let Some(r) = run(name, 0, None) else { return };
         let m = mission(name).unwrap();
         eprintln!(

@@ -8,6 +8,7 @@
 
 pub mod camera;
 mod error;
+pub mod experiment;
 pub mod export;
 mod font;
 pub mod gps;

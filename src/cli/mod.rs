@@ -1,7 +1,9 @@
 //! Subcommands and their arguments.
 
 mod config_cmd;
+mod experiment_cmd;
 pub mod logging;
+mod missions;
 mod runtime_cmd;
 mod sim_cmd;
 
@@ -35,6 +37,9 @@ pub enum Command {
     /// Run a simulated mission (default: PolyCity, seed 0, "find a blue car"), or write a
     /// world with `halo sim world`.
     Sim(Box<sim_cmd::SimArgs>),
+    /// The paper's experiments over every planner (`halo experiment table2`).
+    #[command(subcommand)]
+    Experiment(experiment_cmd::ExperimentCommand),
 }
 
 #[derive(Debug, Subcommand)]
@@ -59,6 +64,13 @@ pub enum RuntimeCommand {
     Demo(runtime_cmd::DemoArgs),
 }
 
+impl Command {
+    /// Runs many missions (their own log lines are noise unless asked for).
+    pub fn is_batch(&self) -> bool {
+        matches!(self, Command::Experiment(_))
+    }
+}
+
 pub fn run(command: Command) -> anyhow::Result<ExitCode> {
     match command {
         Command::Config(ConfigCommand::Check {
@@ -68,5 +80,6 @@ pub fn run(command: Command) -> anyhow::Result<ExitCode> {
         }) => config_cmd::check(&files, layered, !no_print),
         Command::Runtime(RuntimeCommand::Demo(args)) => runtime_cmd::demo(&args),
         Command::Sim(args) => sim_cmd::run(&args),
+        Command::Experiment(command) => experiment_cmd::run(&command),
     }
 }

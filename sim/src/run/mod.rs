@@ -112,7 +112,7 @@ pub fn run_mission(
         &config.sim.image_encoder,
         config.sim.seed,
     )?;
-    let planner = planner_by_name(&config.planner)?;
+    let planner = planner_by_name(config)?;
     let planner_name = planner.name().to_owned();
     let mut state = MissionState::new(
         config.clone(),
@@ -182,6 +182,7 @@ pub fn run_mission(
         wall_time_s,
         realtime_factor: sim_time_s / wall_time_s.max(1e-9),
         kernel_backend,
+        trajectory_m: s.trajectory.clone(),
         deadlines,
     };
     if let Some(dir) = &options.out_dir {

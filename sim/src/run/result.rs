@@ -45,6 +45,8 @@ pub struct MissionResult {
     pub wall_time_s: f64,
     pub realtime_factor: f64,
     pub kernel_backend: String,
+    /// Where the vehicle flew, a point per metre (world x, y).
+    pub trajectory_m: Vec<[f32; 2]>,
     pub deadlines: halo_runtime::DeadlineReport,
 }
 

@@ -24,6 +24,12 @@ pub struct PlannerConfig {
     pub atsp_exact_max_nodes: u32,
     /// Deterministic improvement budget of the heuristic ATSP.
     pub atsp_heuristic_iterations: u32,
+    /// Coverage baseline: side overlap of neighbouring lanes, as a fraction of the footprint.
+    pub coverage_overlap: f64,
+    /// VLFM baseline: a frontier's score is the median relevancy of known cells this close.
+    pub vlfm_radius_m: f64,
+    /// VLFM baseline: another frontier must beat the current one's score by more than this.
+    pub vlfm_hysteresis: f64,
 }
 
 impl Default for PlannerConfig {
@@ -40,6 +46,9 @@ impl Default for PlannerConfig {
             global_rate_hz: 1.0,
             atsp_exact_max_nodes: 12,
             atsp_heuristic_iterations: 100_000,
+            coverage_overlap: 0.2,
+            vlfm_radius_m: 3.0,
+            vlfm_hysteresis: 0.01,
         }
     }
 }
@@ -92,5 +101,16 @@ impl Validate for PlannerConfig {
             u64::from(self.atsp_heuristic_iterations),
             "iterations",
         );
+        if !(0.0..0.95).contains(&self.coverage_overlap) {
+            check.fail(
+                "coverage_overlap",
+                format!(
+                    "expected a fraction in [0, 0.95) (1 would never advance a lane), got {}",
+                    self.coverage_overlap
+                ),
+            );
+        }
+        check.positive("vlfm_radius_m", self.vlfm_radius_m, "metres");
+        check.non_negative("vlfm_hysteresis", self.vlfm_hysteresis, "a relevancy");
     }
 }

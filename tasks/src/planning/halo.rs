@@ -4,8 +4,9 @@
 
 use std::collections::BTreeSet;
 
-use super::atsp::{CostMatrix, SolverOptions, solve_open_path};
+use super::atsp::SolverOptions;
 use super::regions::{RegionKind, RegionLattice, RegionParams, choose_region, distance};
+use super::tour::open_tour;
 use super::{LocalPlan, Planner, PlannerInput, Region, Route};
 use crate::Error;
 use crate::config::PlannerConfig;
@@ -117,21 +118,6 @@ impl HaloPlanner {
             .filter(|p| distance(*p, input.vehicle_m) >= self.frontier_min_distance_m)
             .collect()
     }
-
-    fn tour(&self, from: [f32; 2], stops: &[[f32; 2]]) -> Result<Vec<[f32; 2]>, Error> {
-        let nodes: Vec<[f32; 2]> = std::iter::once(from).chain(stops.iter().copied()).collect();
-        // Zero cost back to the vehicle makes the closed-tour solver return an open path.
-        let costs = CostMatrix::from_fn(nodes.len(), |i, j| {
-            if j == 0 {
-                0.0
-            } else {
-                f64::from(distance(nodes[i], nodes[j]))
-            }
-        })
-        .map_err(|e| Error::Planner(e.to_string()))?;
-        let tour = solve_open_path(&costs, &self.solver);
-        Ok(tour.order.iter().skip(1).map(|&k| nodes[k]).collect())
-    }
 }
 
 impl Planner for HaloPlanner {
@@ -191,7 +177,7 @@ impl Planner for HaloPlanner {
                         self.target = None;
                         continue;
                     }
-                    self.tour(input.vehicle_m, &stops)?
+                    open_tour(input.vehicle_m, &stops, &self.solver)?
                 }
             };
             self.planned_for = Some(region.index);

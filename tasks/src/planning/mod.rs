@@ -3,16 +3,19 @@
 //! default, the baselines of the experiments implement the same trait.
 
 pub mod atsp;
+pub mod baselines;
 mod halo;
 mod regions;
+mod tour;
 
 use serde::Serialize;
 
 pub use halo::HaloPlanner;
 pub use regions::{Region, RegionKind, RegionLattice, RegionParams, choose_region, distance};
+pub use tour::open_tour;
 
 use crate::Error;
-use crate::config::PlannerConfig;
+use crate::config::HaloConfig;
 use crate::mapping::{FrontierCluster, RelevancyGrid, SemanticMap};
 
 /// What a planner sees each time it runs.
@@ -49,20 +52,57 @@ pub trait Planner: Send + std::fmt::Debug {
     fn name(&self) -> &'static str;
     /// A new task began: forget targets chosen for the previous one.
     fn reset(&mut self);
-    /// The slow, global step (fixed rate).
-    fn plan_global(&mut self, input: &PlannerInput<'_>) -> Result<(), Error>;
+    /// The slow, global step (fixed rate); single-level planners have none.
+    fn plan_global(&mut self, _input: &PlannerInput<'_>) -> Result<(), Error> {
+        Ok(())
+    }
     /// The fast, local step.
     fn plan_local(&mut self, input: &PlannerInput<'_>) -> Result<LocalPlan, Error>;
-    /// The region currently targeted, for display.
-    fn target(&self) -> Option<&Region>;
+    /// The region currently targeted, for display (planners without regions have none).
+    fn target(&self) -> Option<&Region> {
+        None
+    }
 }
 
-/// The planner called `config.name`.
-pub fn planner_by_name(config: &PlannerConfig) -> Result<Box<dyn Planner>, Error> {
-    match config.name.as_str() {
-        "halo" => Ok(Box::new(HaloPlanner::new(config))),
+/// The planner `config.planner.name` names. The coverage baseline also needs the camera's
+/// ground footprint, hence the whole config.
+pub fn planner_by_name(config: &HaloConfig) -> Result<Box<dyn Planner>, Error> {
+    let p = &config.planner;
+    let min_distance_m = p.frontier_min_distance_m as f32;
+    // Frontier centroids shift by metres as their edges get explored; this is the distance
+    // within which a re-detected cluster still counts as the one being flown to.
+    let track_radius_m = p.global_replan_m as f32;
+    let solver = atsp::SolverOptions {
+        exact_max_nodes: p.atsp_exact_max_nodes as usize,
+        iteration_budget: p.atsp_heuristic_iterations as usize,
+    };
+    match p.name.as_str() {
+        "halo" => Ok(Box::new(HaloPlanner::new(p))),
+        "coverage" => {
+            let (width_m, _) = config.camera.footprint_m(config.vehicle.altitude_m);
+            Ok(Box::new(baselines::CoveragePlanner::new(
+                width_m as f32,
+                p.coverage_overlap as f32,
+            )))
+        }
+        "frontier" => Ok(Box::new(baselines::FrontierPlanner::new(
+            min_distance_m,
+            track_radius_m,
+        ))),
+        "fuel" => Ok(Box::new(baselines::FuelPlanner::new(
+            min_distance_m,
+            p.local_replan_m as f32,
+            solver,
+        ))),
+        "vlfm" => Ok(Box::new(baselines::VlfmPlanner::new(
+            p.vlfm_radius_m as f32,
+            p.vlfm_hysteresis as f32,
+            min_distance_m,
+            track_radius_m,
+        ))),
         other => Err(Error::Planner(format!(
-            "planner {other:?} is not built yet; available: \"halo\""
+            "no planner {other:?}; available: {:?}",
+            crate::config::PLANNERS
         ))),
     }
 }

@@ -356,10 +356,10 @@ fn in_cyclic_order(x: usize, y: usize, z: usize) -> bool {
 }
 
 /// Fixed-seed generator for kicks (and the tests' instances): reproducible, no dependencies.
-pub(super) struct SplitMix64(pub(super) u64);
+pub(crate) struct SplitMix64(pub(crate) u64);
 
 impl SplitMix64 {
-    pub(super) fn next(&mut self) -> u64 {
+    pub(crate) fn next(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -374,7 +374,7 @@ impl SplitMix64 {
 
     /// Uniform in [0, 1).
     #[cfg(test)]
-    pub(super) fn unit(&mut self) -> f64 {
+    pub(crate) fn unit(&mut self) -> f64 {
         (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
 }

@@ -14,6 +14,8 @@ mod heuristic;
 #[cfg(test)]
 mod tests;
 
+#[cfg(test)]
+pub(crate) use heuristic::SplitMix64;
 pub use heuristic::solve_heuristic;
 
 /// The most non-start nodes [`solve_exact`] accepts: its table grows as `2^N · N`, and at

@@ -1,0 +1,140 @@
+//! The paper's Table II protocol: every mission x start point x seed x planner, run in
+//! parallel, resumable, splittable into shards, and summarised as tables and plots.
+//!
+//! A run is a pure function of its [`RunSpec`] (the simulator and every planner are seeded),
+//! so results do not depend on `jobs`, on the shard, or on which runs were resumed; only the
+//! wall time differs.
+
+mod plots;
+mod record;
+mod schedule;
+mod store;
+mod table;
+
+pub use plots::{write_cr_bars, write_trajectories};
+pub use record::{RunRecord, TaskRecord};
+pub use schedule::{Event, Shard, execute};
+pub use store::{RunStore, write_runs_jsonl};
+pub use table::{Cell, Summary, write_table_csv, write_table_md};
+
+use halo_tasks::config::HaloConfig;
+
+use crate::SimError;
+use crate::missions::start_points;
+use crate::world::WorldKind;
+
+/// A mission of the experiment: its name and its config (world and tasks set, seed, start
+/// and planner overwritten per run).
+#[derive(Debug, Clone)]
+pub struct ExperimentMission {
+    pub name: String,
+    pub config: HaloConfig,
+}
+
+/// One run of the protocol.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// Unique and stable: names the run's file, so resuming and merging find it.
+    pub key: String,
+    pub mission_index: usize,
+    pub mission: String,
+    pub world: String,
+    pub seed: u64,
+    /// Which of the world's start points.
+    pub start: usize,
+    pub start_xy_m: [f64; 2],
+    pub planner: String,
+}
+
+impl RunSpec {
+    /// The mission's config with this run's seed, start and planner.
+    pub fn config(&self, missions: &[ExperimentMission]) -> HaloConfig {
+        let mut config = missions[self.mission_index].config.clone();
+        config.sim.seed = self.seed;
+        config.sim.start_xy_m = Some(self.start_xy_m);
+        config.planner.name = self.planner.clone();
+        config
+    }
+}
+
+/// Every run: missions x starts x seeds x planners, in that nesting (a stable order).
+pub fn plan_runs(
+    missions: &[ExperimentMission],
+    seeds: u64,
+    starts: usize,
+    planners: &[String],
+) -> Result<Vec<RunSpec>, SimError> {
+    if !(1..=2).contains(&starts) {
+        return Err(SimError::Config(format!(
+            "--starts {starts}: each world has 2 start points, expected 1 or 2"
+        )));
+    }
+    if seeds == 0 || planners.is_empty() || missions.is_empty() {
+        return Err(SimError::Config(
+            "an experiment needs at least one mission, seed and planner".to_owned(),
+        ));
+    }
+    let mut runs = Vec::new();
+    for (mission_index, m) in missions.iter().enumerate() {
+        let kind: WorldKind = m.config.sim.world.parse()?;
+        let points = start_points(kind);
+        for (start, start_xy_m) in points.iter().enumerate().take(starts) {
+            for seed in 0..seeds {
+                for planner in planners {
+                    runs.push(RunSpec {
+                        key: format!("{}-p{start}-s{seed}-{planner}", m.name),
+                        mission_index,
+                        mission: m.name.clone(),
+                        world: m.config.sim.world.clone(),
+                        seed,
+                        start,
+                        start_xy_m: *start_xy_m,
+                        planner: planner.clone(),
+                    });
+                }
+            }
+        }
+    }
+    Ok(runs)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn missions() -> Vec<ExperimentMission> {
+        ["polycity", "forest"]
+            .iter()
+            .map(|w| {
+                let mut config = HaloConfig::default();
+                config.sim.world = (*w).to_owned();
+                ExperimentMission {
+                    name: format!("{w}-easy"),
+                    config,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_protocol_has_every_combination_once() {
+        let planners: Vec<String> = ["halo", "vlfm"].map(String::from).to_vec();
+        let runs = plan_runs(&missions(), 5, 2, &planners).unwrap();
+        assert_eq!(runs.len(), 2 * 2 * 5 * 2);
+        let keys: std::collections::BTreeSet<&str> = runs.iter().map(|r| r.key.as_str()).collect();
+        assert_eq!(keys.len(), runs.len());
+        let c = runs[3].config(&missions());
+        assert_eq!(c.planner.name, runs[3].planner);
+        assert_eq!(c.sim.seed, runs[3].seed);
+        assert_eq!(c.sim.start_xy_m, Some(runs[3].start_xy_m));
+    }
+
+    #[test]
+    fn bad_protocols_are_refused() {
+        let planners = vec!["halo".to_owned()];
+        assert!(plan_runs(&missions(), 1, 3, &planners).is_err());
+        assert!(plan_runs(&missions(), 0, 1, &planners).is_err());
+        assert!(plan_runs(&missions(), 1, 1, &[]).is_err());
+    }
+}

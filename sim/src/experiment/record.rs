@@ -1,0 +1,88 @@
+//! What one run of the experiment leaves behind: enough to rebuild every table and plot.
+
+use serde::{Deserialize, Serialize};
+
+use super::RunSpec;
+use crate::run::MissionResult;
+
+/// One task of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TaskRecord {
+    pub text: String,
+    pub success: bool,
+    pub reason: String,
+    pub cr: f64,
+    pub optimal_m: f64,
+    pub travelled_m: f64,
+    pub sim_time_s: f64,
+}
+
+/// One run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    pub key: String,
+    pub mission: String,
+    pub world: String,
+    pub seed: u64,
+    pub start: usize,
+    pub start_xy_m: [f64; 2],
+    pub planner: String,
+    pub success: bool,
+    /// Mean CR over the mission's tasks (a failed task counts 0), as the paper scores it.
+    pub mean_cr: f64,
+    /// Simulated seconds until the mission ended (found everything, gave up, or time limit).
+    pub time_s: f64,
+    pub travelled_m: f64,
+    pub explored_m2: f64,
+    pub tasks: Vec<TaskRecord>,
+    /// Deadline misses plus skipped releases over the run.
+    pub deadline_misses: u64,
+    /// The only machine-dependent field.
+    pub wall_time_s: f64,
+    /// Where the vehicle flew, a point per metre; left out of runs.jsonl.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub trajectory_m: Vec<[f32; 2]>,
+}
+
+impl RunRecord {
+    pub fn new(spec: &RunSpec, result: &MissionResult) -> Self {
+        Self {
+            key: spec.key.clone(),
+            mission: spec.mission.clone(),
+            world: spec.world.clone(),
+            seed: spec.seed,
+            start: spec.start,
+            start_xy_m: spec.start_xy_m,
+            planner: spec.planner.clone(),
+            success: result.success,
+            mean_cr: result.mean_cr,
+            time_s: result.tasks.iter().map(|t| t.sim_time_s).sum(),
+            travelled_m: result.travelled_m,
+            explored_m2: result.explored_m2,
+            tasks: result
+                .tasks
+                .iter()
+                .map(|t| TaskRecord {
+                    text: t.text.clone(),
+                    success: t.success,
+                    reason: t.reason.clone(),
+                    cr: t.cr,
+                    optimal_m: t.optimal_m,
+                    travelled_m: t.travelled_m,
+                    sim_time_s: t.sim_time_s,
+                })
+                .collect(),
+            deadline_misses: result.deadlines.total_misses(),
+            wall_time_s: result.wall_time_s,
+            trajectory_m: result.trajectory_m.clone(),
+        }
+    }
+
+    /// The record without what makes runs.jsonl heavy or machine-dependent to compare.
+    pub fn summary(&self) -> Self {
+        Self {
+            trajectory_m: Vec::new(),
+            ..self.clone()
+        }
+    }
+}

@@ -1,0 +1,363 @@
+//! `halo experiment table2` (the paper's Table II protocol over every planner) and
+//! `halo experiment merge` (join the output folders of shards).
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
+
+use anyhow::Context;
+use halo_runtime::Stopwatch;
+use halo_sim::experiment::{
+    Event, ExperimentMission, RunRecord, RunSpec, RunStore, Shard, Summary, execute, plan_runs,
+    write_cr_bars, write_runs_jsonl, write_table_csv, write_table_md, write_trajectories,
+};
+use halo_sim::missions::{TABLE_II, TABLE_II_PLANNERS};
+use halo_sim::run::{RunOptions, run_mission};
+use halo_tasks::config::{HaloConfig, PLANNERS};
+use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
+
+use super::missions::{MissionLayer, SIM_PROFILE, builtin, missions_file};
+
+#[derive(Debug, clap::Subcommand)]
+pub enum ExperimentCommand {
+    /// Table II: missions x start points x seeds x planners, then table2.md, table2.csv,
+    /// runs.jsonl and PNG plots in --out.
+    Table2(Table2Args),
+    /// Join the runs of shard output folders into --out and write the tables and plots.
+    Merge(MergeArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct Table2Args {
+    /// Seeds per mission and start point (0..N).
+    #[arg(long, default_value_t = 5)]
+    pub seeds: u64,
+    /// Start points per world (1 or 2).
+    #[arg(long, default_value_t = 2)]
+    pub starts: usize,
+    /// Planners, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "coverage,frontier,fuel,vlfm,halo"
+    )]
+    pub planners: Vec<String>,
+    /// Missions to evaluate ([[missions]] name, builtin, world, tasks; seeds come from
+    /// --seeds); default: the six Table II missions.
+    #[arg(long)]
+    pub missions: Option<PathBuf>,
+    /// Config files layered over the built-in sim profile.
+    #[arg(long = "config")]
+    pub configs: Vec<PathBuf>,
+    /// Parallel runs (default: one per core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Run only shard i of n (i/n, from 0): every n-th run.
+    #[arg(long)]
+    pub shard: Option<Shard>,
+    /// Recompute runs already finished in --out.
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long, default_value = "out/table2")]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct MergeArgs {
+    /// Output folders of the shards.
+    #[arg(required = true)]
+    pub shards: Vec<PathBuf>,
+    #[arg(long, default_value = "out/table2")]
+    pub out: PathBuf,
+}
+
+pub fn run(command: &ExperimentCommand) -> anyhow::Result<ExitCode> {
+    match command {
+        ExperimentCommand::Table2(args) => table2(args),
+        ExperimentCommand::Merge(args) => merge(args),
+    }
+}
+
+fn missions(args: &Table2Args) -> anyhow::Result<Vec<ExperimentMission>> {
+    let layers: Vec<MissionLayer> = match &args.missions {
+        Some(path) => missions_file(path)?,
+        None => TABLE_II
+            .iter()
+            .map(|name| builtin(name))
+            .collect::<anyhow::Result<_>>()?,
+    };
+    layers
+        .into_iter()
+        .map(|m| {
+            let config = HaloConfig::load_with_overrides(
+                SIM_PROFILE,
+                &args.configs,
+                &[
+                    (&format!("mission {}", m.name), &m.toml),
+                    (&format!("mission {} (entry)", m.name), &m.overrides),
+                ],
+            )?;
+            Ok(ExperimentMission {
+                name: m.name,
+                config,
+            })
+        })
+        .collect()
+}
+
+fn table2(args: &Table2Args) -> anyhow::Result<ExitCode> {
+    for p in &args.planners {
+        anyhow::ensure!(
+            PLANNERS.contains(&p.as_str()),
+            "--planners: no planner {p:?}; expected some of {PLANNERS:?}"
+        );
+    }
+    let missions = missions(args)?;
+    let all = plan_runs(&missions, args.seeds, args.starts, &args.planners)?;
+    let shard = args.shard.unwrap_or_default();
+    let runs = shard.select(&all);
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let store = RunStore::open(&args.out)?;
+    let text: Arc<dyn TextEncoder> = Arc::new(MiniLmEncoder::load(
+        &missions[0].config.perception.text_encoder,
+    )?);
+    eprintln!(
+        "table2: {} runs ({} in shard {}/{}), {jobs} jobs, results in {}",
+        all.len(),
+        runs.len(),
+        shard.index,
+        shard.count,
+        args.out.display()
+    );
+    let progress = Progress::new(runs.len());
+    let run_one = |spec: &RunSpec| {
+        let config = spec.config(&missions);
+        let options = RunOptions {
+            out_dir: None,
+            mission_name: spec.mission.clone(),
+            progress: None,
+        };
+        let result = run_mission(&config, Arc::clone(&text), options)?;
+        Ok(RunRecord::new(spec, &result))
+    };
+    let started = Stopwatch::start();
+    let (records, failed) = execute(&runs, &store, jobs, args.force, &run_one, &|e| {
+        progress.event(&e);
+    });
+    progress.finish();
+    let wall_s = started.elapsed_ns() as f64 * 1e-9;
+    let names: Vec<String> = missions.iter().map(|m| m.name.clone()).collect();
+    let goals = goals_by_mission(&missions);
+    let refs: Vec<&RunRecord> = records.iter().collect();
+    write_outputs(&args.out, &refs, &names, &args.planners, &goals)?;
+    let (computed, resumed) = progress.counts();
+    eprintln!(
+        "table2: {} runs ({computed} computed, {resumed} resumed, {} failed) in {wall_s:.0} s wall; wrote {}",
+        records.len(),
+        failed.len(),
+        args.out.join("table2.md").display()
+    );
+    for (spec, why) in &failed {
+        eprintln!("failed: {}: {why}", spec.key);
+    }
+    Ok(if failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(3)
+    })
+}
+
+fn goals_by_mission(missions: &[ExperimentMission]) -> Vec<(String, Vec<String>)> {
+    missions
+        .iter()
+        .map(|m| {
+            let goals = m
+                .config
+                .mission
+                .tasks
+                .iter()
+                .flat_map(|t| t.goals.iter().cloned())
+                .collect();
+            (m.name.clone(), goals)
+        })
+        .collect()
+}
+
+fn write_outputs(
+    out: &Path,
+    records: &[&RunRecord],
+    missions: &[String],
+    planners: &[String],
+    goals: &[(String, Vec<String>)],
+) -> anyhow::Result<()> {
+    let summary = Summary::new(records, missions, planners);
+    let title = "Table II: language-conditioned search, simulated (halo-rs)";
+    write_table_md(&out.join("table2.md"), &summary, title)?;
+    write_table_csv(&out.join("table2.csv"), &summary)?;
+    write_runs_jsonl(&out.join("runs.jsonl"), records)?;
+    write_cr_bars(&out.join("cr_bars.png"), &summary)?;
+    let goals_of = |mission: &str| {
+        goals
+            .iter()
+            .find(|(m, _)| m == mission)
+            .map(|(_, g)| g.clone())
+            .unwrap_or_default()
+    };
+    write_trajectories(out, records, missions, planners, &goals_of)?;
+    Ok(())
+}
+
+fn merge(args: &MergeArgs) -> anyhow::Result<ExitCode> {
+    let store = RunStore::open(&args.out)?;
+    for dir in &args.shards {
+        let shard = RunStore::open(dir).with_context(|| format!("shard {}", dir.display()))?;
+        for record in shard.all()?.values() {
+            store.put(record)?;
+        }
+    }
+    // The output folder now holds every shard's runs plus any it had before.
+    let records = store.all()?;
+    anyhow::ensure!(!records.is_empty(), "no runs found in {:?}", args.shards);
+    let refs: Vec<&RunRecord> = records.values().collect();
+    let mut missions: Vec<String> = Vec::new();
+    for r in &refs {
+        if !missions.contains(&r.mission) {
+            missions.push(r.mission.clone());
+        }
+    }
+    // Table II's missions in the paper's order, others after them by name.
+    missions.sort_by_key(|m| {
+        (
+            TABLE_II.iter().position(|t| t == m).unwrap_or(usize::MAX),
+            m.clone(),
+        )
+    });
+    let planners: Vec<String> = TABLE_II_PLANNERS
+        .iter()
+        .filter(|p| refs.iter().any(|r| r.planner == **p))
+        .map(|p| (*p).to_owned())
+        .collect();
+    let goals: Vec<(String, Vec<String>)> = missions
+        .iter()
+        .map(|m| {
+            let goals = halo_sim::missions::mission(m)
+                .map(|spec| {
+                    spec.tasks
+                        .iter()
+                        .flat_map(|t| t.goals.iter().map(|g| (*g).to_owned()))
+                        .collect()
+                })
+                .unwrap_or_default();
+            (m.clone(), goals)
+        })
+        .collect();
+    // Plan order as `table2` writes it: mission, start, seed, planner.
+    let mut ordered = refs;
+    ordered.sort_by_key(|r| {
+        (
+            missions.iter().position(|m| *m == r.mission),
+            r.start,
+            r.seed,
+            planners.iter().position(|p| *p == r.planner),
+        )
+    });
+    write_outputs(&args.out, &ordered, &missions, &planners, &goals)?;
+    eprintln!(
+        "merge: {} runs from {} folders into {}",
+        ordered.len(),
+        args.shards.len(),
+        args.out.join("table2.md").display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A progress bar with ETA on a terminal; a line per run otherwise (CI logs).
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    total: usize,
+    done: Mutex<(usize, usize)>,
+    started: Stopwatch,
+}
+
+impl Progress {
+    fn new(total: usize) -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let bar = indicatif::ProgressBar::new(total as u64);
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} runs | {elapsed} elapsed | ETA {eta} | {msg}",
+            ) {
+                bar.set_style(style);
+            }
+            bar
+        });
+        Self {
+            bar,
+            total,
+            done: Mutex::new((0, 0)),
+            started: Stopwatch::start(),
+        }
+    }
+
+    fn event(&self, event: &Event<'_>) {
+        let mut done = self
+            .done
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let line = match event {
+            Event::Resumed(_) => {
+                done.1 += 1;
+                None
+            }
+            Event::Finished(r) => {
+                done.0 += 1;
+                Some(format!(
+                    "{} CR {:.3} {:.0} s sim in {:.0} s",
+                    r.key, r.mean_cr, r.time_s, r.wall_time_s
+                ))
+            }
+            Event::Failed(spec, e) => {
+                done.0 += 1;
+                Some(format!("{} FAILED: {e}", spec.key))
+            }
+        };
+        let (computed, resumed) = *done;
+        let finished = computed + resumed;
+        let elapsed = self.started.elapsed_ns() as f64 * 1e-9;
+        let eta = if computed > 0 {
+            elapsed / computed as f64 * (self.total - finished) as f64
+        } else {
+            f64::NAN
+        };
+        match (&self.bar, line) {
+            (Some(bar), line) => {
+                bar.set_position(finished as u64);
+                if let Some(line) = line {
+                    bar.set_message(line);
+                }
+            }
+            (None, Some(line)) => eprintln!(
+                "[{finished:>4}/{}] {line} | ETA {:.0} min",
+                self.total,
+                eta / 60.0
+            ),
+            (None, None) => {}
+        }
+    }
+
+    /// (computed or failed, resumed) so far.
+    fn counts(&self) -> (usize, usize) {
+        *self
+            .done
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish();
+        }
+    }
+}

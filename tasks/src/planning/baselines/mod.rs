@@ -1,0 +1,17 @@
+//! The experiments' baselines (paper Table II), each behind the same [`Planner`] trait as
+//! HALO's planner so they share the map, runtime and termination.
+//!
+//! [`Planner`]: super::Planner
+
+mod coverage;
+mod frontier;
+mod fuel;
+mod vlfm;
+
+pub use coverage::{CoveragePlanner, sweep};
+pub use frontier::{FrontierPlanner, nearest};
+pub use fuel::FuelPlanner;
+pub use vlfm::{VlfmPlanner, frontier_score};
+
+#[cfg(test)]
+mod tests;

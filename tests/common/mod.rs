@@ -1,0 +1,45 @@
+//! What the scenario tests that drive the `halo` binary share.
+#![allow(clippy::unwrap_used, dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The binary, through `HALO_TEST_RUNNER` when set (e.g. `qemu-aarch64 -L /` for the
+/// cross tests: cargo's target runner wraps test executables, not what they spawn).
+pub fn halo(args: &[&str]) -> Output {
+    let runner = std::env::var("HALO_TEST_RUNNER").unwrap_or_default();
+    let mut words = runner.split_whitespace();
+    let mut command = match words.next() {
+        Some(program) => {
+            let mut c = Command::new(program);
+            c.args(words).arg(env!("CARGO_BIN_EXE_halo"));
+            c
+        }
+        None => Command::new(env!("CARGO_BIN_EXE_halo")),
+    };
+    command
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
+
+pub fn scratch(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("halo-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The MiniLM files are there, or (outside CI) the test says it is skipped.
+pub fn models_present() -> bool {
+    let present = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models/minilm/model.onnx")
+        .is_file();
+    if !present && std::env::var_os("CI").is_none() {
+        eprintln!("SKIPPED: models/ absent (set CI to make this a failure)");
+        return false;
+    }
+    true
+}

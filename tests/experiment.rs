@@ -1,0 +1,104 @@
+//! `halo experiment table2` end to end on a CI-sized protocol: one short mission, every
+//! planner; the files it promises, resuming, and shards merging to the same runs.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{halo, models_present, scratch};
+
+fn table2(out: &Path, extra: &[&str]) -> String {
+    let missions = scratch(
+        "experiment-missions.toml",
+        "[[missions]]\nname = \"tiny\"\nbuiltin = \"polycity-easy\"\n",
+    );
+    let config = scratch("experiment-short.toml", "[mission]\ntime_limit_s = 40.0\n");
+    let mut args = vec![
+        "experiment",
+        "table2",
+        "--seeds",
+        "1",
+        "--starts",
+        "1",
+        "--missions",
+        missions.to_str().unwrap(),
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let run = halo(&args);
+    let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
+    assert!(run.status.success(), "{stderr}");
+    stderr
+}
+
+/// runs.jsonl without the one machine-dependent field.
+fn runs_without_wall_time(dir: &Path) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join("runs.jsonl")).unwrap();
+    text.lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v.as_object_mut().unwrap().remove("wall_time_s");
+            v
+        })
+        .collect()
+}
+
+fn is_png(path: &Path) -> bool {
+    std::fs::read(path).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n"))
+}
+
+#[test]
+fn a_small_table2_writes_its_tables_and_plots_resumes_and_merges() {
+    if !models_present() {
+        return;
+    }
+    let base = std::env::temp_dir().join(format!("halo-experiment-test-{}", std::process::id()));
+    let whole: PathBuf = base.join("whole");
+    let first = table2(&whole, &["--jobs", "2"]);
+    assert!(first.contains("5 computed, 0 resumed, 0 failed"), "{first}");
+
+    let md = std::fs::read_to_string(whole.join("table2.md")).unwrap();
+    for heading in ["Coverage", "Frontier", "FUEL", "VLFM", "HALO", "| tiny |"] {
+        assert!(
+            md.contains(heading),
+            "{heading} missing from table2.md:\n{md}"
+        );
+    }
+    let csv = std::fs::read_to_string(whole.join("table2.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 5, "{csv}");
+    let runs = runs_without_wall_time(&whole);
+    assert_eq!(runs.len(), 5);
+    assert!(runs.iter().all(|r| r.get("trajectory_m").is_none()));
+    assert!(is_png(&whole.join("cr_bars.png")));
+    assert!(is_png(&whole.join("trajectories_tiny.png")));
+
+    // Finished runs are not recomputed.
+    let again = table2(&whole, &["--jobs", "1"]);
+    assert!(again.contains("0 computed, 5 resumed"), "{again}");
+
+    // Two shards on one job each, merged: the same runs as the whole on two jobs.
+    let a = base.join("shard0");
+    let b = base.join("shard1");
+    table2(&a, &["--jobs", "1", "--shard", "0/2"]);
+    table2(&b, &["--jobs", "1", "--shard", "1/2"]);
+    let merged = base.join("merged");
+    let out = halo(&[
+        "experiment",
+        "merge",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(runs_without_wall_time(&merged), runs);
+    std::fs::remove_dir_all(&base).unwrap();
+}
