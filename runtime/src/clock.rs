@@ -43,6 +43,15 @@ impl Clock for RealClock {
     }
 }
 
+/// Wall-clock time in microseconds since the Unix epoch, for protocols whose timestamps are
+/// calendar time (MAVLink signing); 0 if the system clock reads before 1970.
+#[allow(clippy::disallowed_methods)] // the runtime owns the wall clock
+pub fn unix_time_us() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as u64)
+}
+
 /// Simulated time, moved only by whoever owns the timeline (the virtual scheduler).
 #[derive(Debug, Clone, Default)]
 pub struct VirtualClock {

@@ -17,7 +17,7 @@ mod task;
 mod trigger;
 mod virtual_sched;
 
-pub use clock::{Clock, RealClock, Stopwatch, VirtualClock};
+pub use clock::{Clock, RealClock, Stopwatch, VirtualClock, unix_time_us};
 pub use error::RuntimeError;
 pub use histogram::{Histogram, Quantiles};
 pub use monitor::{ClockKind, DeadlineReport, TaskReport, TaskStats};

@@ -1,6 +1,9 @@
 //! The flight link's safety side: WGS84 <-> local ENU, QGroundControl plans, the safe
-//! waypoint graph and the geofence guard that every outgoing position passes.
+//! waypoint graph and the geofence guard that every outgoing position passes; and the
+//! MAVLink 2 conversation with the autopilot (heartbeat, mission upload, hops, failsafe).
 
+pub mod autopilot;
+pub mod driver;
 pub mod export;
 pub mod fence;
 pub mod geodesy;
@@ -9,7 +12,10 @@ pub mod health;
 pub mod plan;
 pub mod signing_key;
 pub mod upload;
+pub mod wire;
 
+pub use autopilot::{AutopilotLink, Hop, LinkEvent, LinkSettings, LinkStats, ReportedPosition};
+pub use driver::LinkDriver;
 pub use fence::{Admitted, Fence, Guard, GuardCounts, Polygon, Violation};
 pub use geodesy::{Enu, Geodetic, LocalFrame};
 pub use graph::{GraphRules, Node, WaypointGraph};
@@ -18,5 +24,7 @@ pub use plan::{Plan, PlanWaypoint};
 pub use signing_key::SigningKey;
 pub use upload::{MissionUpload, UploadSend, UploadStep};
 
+#[cfg(test)]
+mod autopilot_tests;
 #[cfg(test)]
 mod tests;

@@ -16,6 +16,10 @@ impl std::fmt::Debug for SigningKey {
 }
 
 impl SigningKey {
+    pub fn from_bytes(key: [u8; 32]) -> Self {
+        Self(key)
+    }
+
     pub fn bytes(&self) -> &[u8; 32] {
         &self.0
     }

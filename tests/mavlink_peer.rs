@@ -1,0 +1,281 @@
+//! halo's MAVLink link against a vehicle written with pymavlink (tests/peers), over UDP on
+//! loopback: pymavlink decodes every frame and checks every signature; its report says what
+//! it received, and this side checks the whole exchange: mission upload with a dropped
+//! request, hops, the link-loss failsafe and recovery.
+#![allow(clippy::unwrap_used)]
+
+use std::io::{BufRead, BufReader, Read};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use halo_runtime::{Clock, RealClock};
+use halo_tasks::config::{CommandMode, FailsafeAction};
+use halo_tasks::link::wire::Signer;
+use halo_tasks::link::wire::transport::Endpoint;
+use halo_tasks::link::{
+    Admitted, AutopilotLink, Enu, Fence, Geodetic, Guard, HealthEvent, Hop, LinkDriver, LinkEvent,
+    LinkSettings, LocalFrame, Polygon, SigningKey,
+};
+use serde_json::Value;
+
+const MS: u64 = 1_000_000;
+const KEY: [u8; 32] = [0x5A; 32];
+
+/// The peer, with pymavlink from where scripts/setup.sh installs it.
+fn spawn_peer(args: &[&str]) -> (Child, u16) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let site = root.join(".py-peers");
+    assert!(
+        site.join("pymavlink").is_dir(),
+        "pymavlink is not in {}: run scripts/setup.sh",
+        site.display()
+    );
+    let mut child = Command::new("python3")
+        .arg(root.join("tests/peers/mavlink_vehicle.py"))
+        .args(args)
+        .env("PYTHONPATH", &site)
+        .env("MAVLINK20", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    stdout.read_line(&mut first).unwrap();
+    let port = first.trim().parse().unwrap();
+    child.stdout = Some(stdout.into_inner());
+    (child, port)
+}
+
+fn report(mut child: Child) -> Value {
+    let mut text = String::new();
+    child
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut text)
+        .unwrap();
+    assert!(child.wait().unwrap().success(), "the peer failed: {text}");
+    serde_json::from_str(&text).unwrap()
+}
+
+fn guard() -> Guard {
+    let h = 300.0;
+    Guard::new(Fence {
+        frame: LocalFrame::new(Geodetic {
+            lat_deg: 39.9522,
+            lon_deg: -75.1932,
+            alt_m: 10.0,
+        }),
+        inclusion: Polygon {
+            vertices: vec![[-h, -h], [h, -h], [h, h], [-h, h]],
+        },
+        exclusions: Vec::new(),
+        min_altitude_m: 10.0,
+        max_altitude_m: 120.0,
+        margin_m: 2.0,
+    })
+}
+
+fn link(port: u16, mode: CommandMode, failsafe: FailsafeAction) -> LinkDriver {
+    let settings = LinkSettings {
+        mode,
+        system_id: 1,
+        component_id: 191,
+        heartbeat_period_ns: 200 * MS,
+        // Loose enough for the cross tests, where this side runs under emulation.
+        heartbeat_timeout_ns: 1000 * MS,
+        failsafe,
+        retry_timeout_ns: 400 * MS,
+        retries: 5,
+        signer: Some(Signer::new(SigningKey::from_bytes(KEY), 0)),
+        require_signing: true,
+    };
+    let transport = Endpoint::parse(&format!("udpout:127.0.0.1:{port}"))
+        .unwrap()
+        .open()
+        .unwrap();
+    LinkDriver::new(AutopilotLink::new(settings), transport)
+}
+
+/// Steps the link until an event matches (returning all events seen), or panics.
+fn until(
+    driver: &mut LinkDriver,
+    clock: &RealClock,
+    what: &str,
+    done: impl Fn(&LinkEvent) -> bool,
+) -> Vec<LinkEvent> {
+    let deadline = clock.now_ns() + 15_000 * MS;
+    let mut seen = Vec::new();
+    while clock.now_ns() < deadline {
+        driver
+            .step(clock.now_ns(), Duration::from_millis(10))
+            .unwrap();
+        let events = driver.link_mut().take_events();
+        let hit = events.iter().any(&done);
+        seen.extend(events);
+        if hit {
+            return seen;
+        }
+    }
+    panic!("no {what} within 15 s; saw {seen:?}");
+}
+
+fn waypoints(guard: &mut Guard) -> Vec<Admitted> {
+    [(0.0, 0.0), (60.0, 20.0), (120.0, -40.0)]
+        .iter()
+        .map(|&(e, n)| guard.admit(&Enu { e, n, u: 40.0 }).unwrap())
+        .collect()
+}
+
+fn check_signing(peer: &Value) {
+    let total: u64 = peer["messages"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    let signing = &peer["signing"];
+    assert_eq!(signing["good"].as_u64().unwrap(), total, "{peer}");
+    assert_eq!(signing["bad"], 0, "{peer}");
+    assert_eq!(signing["rejected"], 0, "{peer}");
+    assert_eq!(peer["bad_frames"], 0, "{peer}");
+    assert!(
+        peer["heartbeats_from_halo"].as_u64().unwrap() >= 3,
+        "{peer}"
+    );
+}
+
+fn failsafe_reaction_s(peer: &Value, action: &str) -> f64 {
+    let failsafe = peer["failsafe"].as_array().unwrap();
+    assert!(
+        !failsafe.is_empty(),
+        "no failsafe command reached the peer: {peer}"
+    );
+    assert_eq!(failsafe[0]["action"], action);
+    let after = failsafe[0]["after_last_heartbeat_s"].as_f64().unwrap();
+    eprintln!("failsafe ({action}) reached the peer {after:.3} s after its last heartbeat");
+    // The timeout is 1 s; the peer sends every 0.2 s and the link polls every ~10 ms.
+    assert!((1.0..2.0).contains(&after), "{after}");
+    after
+}
+
+#[test]
+fn mission_mode_upload_with_a_dropped_request_hops_and_return_to_launch() {
+    let (peer, port) = spawn_peer(&["--key-hex", &hex(&KEY), "--drop-request", "1"]);
+    let clock = RealClock::new();
+    let mut driver = link(port, CommandMode::Mission, FailsafeAction::ReturnToLaunch);
+    let mut guard = guard();
+    let items = waypoints(&mut guard);
+
+    until(&mut driver, &clock, "connection", |e| {
+        *e == LinkEvent::Health(HealthEvent::Connected)
+    });
+    driver
+        .link_mut()
+        .upload_mission(items.clone(), clock.now_ns())
+        .unwrap();
+    let seen = until(&mut driver, &clock, "upload", |e| {
+        matches!(e, LinkEvent::UploadDone | LinkEvent::UploadFailed(_))
+    });
+    assert!(seen.contains(&LinkEvent::UploadDone), "{seen:?}");
+
+    let hop = |seq: u16| Hop {
+        position: items[usize::from(seq)],
+        mission_seq: Some(seq),
+    };
+    driver.link_mut().go_to(hop(1), clock.now_ns()).unwrap();
+    until(&mut driver, &clock, "hop ACK", |e| {
+        *e == LinkEvent::HopAccepted
+    });
+    // The peer now falls silent: the failsafe, then recovery.
+    until(&mut driver, &clock, "link loss", |e| {
+        matches!(e, LinkEvent::Health(HealthEvent::Lost { .. }))
+    });
+    assert!(driver.link_mut().go_to(hop(2), clock.now_ns()).is_err());
+    until(&mut driver, &clock, "failsafe ACK", |e| {
+        *e == LinkEvent::FailsafeAcked
+    });
+    until(&mut driver, &clock, "recovery", |e| {
+        matches!(e, LinkEvent::Health(HealthEvent::Recovered { .. }))
+    });
+    driver.link_mut().go_to(hop(2), clock.now_ns()).unwrap();
+    until(&mut driver, &clock, "hop ACK", |e| {
+        *e == LinkEvent::HopAccepted
+    });
+    let stats = driver.link().stats().clone();
+    drop(driver);
+
+    let peer = report(peer);
+    check_signing(&peer);
+    assert_eq!(peer["mission_count"], 3);
+    assert_eq!(peer["dropped_request"], 1);
+    assert_eq!(
+        peer["item_sends"]["0"], 2,
+        "item 0 resent after the lost request: {peer}"
+    );
+    assert_eq!(peer["mission_acked"], true);
+    for (k, item) in items.iter().enumerate() {
+        let got = &peer["mission_items"][k.to_string()];
+        assert_eq!(got[0], item.lat_e7());
+        assert_eq!(got[1], item.lon_e7());
+        assert_eq!(got[2].as_f64().unwrap(), 40.0);
+        assert_eq!(got[3], 3, "MAV_FRAME_GLOBAL_RELATIVE_ALT");
+        assert_eq!(got[4], 16, "MAV_CMD_NAV_WAYPOINT");
+    }
+    assert_eq!(peer["mission_current"], serde_json::json!([1, 2]));
+    failsafe_reaction_s(&peer, "rtl");
+    assert_eq!(stats.hops_acked, 2);
+    assert_eq!(stats.hops_held, 1);
+}
+
+#[test]
+fn reposition_mode_hops_and_hold_on_link_loss() {
+    let (peer, port) = spawn_peer(&["--key-hex", &hex(&KEY)]);
+    let clock = RealClock::new();
+    let mut driver = link(port, CommandMode::Reposition, FailsafeAction::Hold);
+    let mut guard = guard();
+    let targets = waypoints(&mut guard);
+
+    until(&mut driver, &clock, "connection", |e| {
+        *e == LinkEvent::Health(HealthEvent::Connected)
+    });
+    let hop = |k: usize| Hop {
+        position: targets[k],
+        mission_seq: None,
+    };
+    driver.link_mut().go_to(hop(1), clock.now_ns()).unwrap();
+    until(&mut driver, &clock, "hop ACK", |e| {
+        *e == LinkEvent::HopAccepted
+    });
+    until(&mut driver, &clock, "failsafe ACK", |e| {
+        *e == LinkEvent::FailsafeAcked
+    });
+    until(&mut driver, &clock, "recovery", |e| {
+        matches!(e, LinkEvent::Health(HealthEvent::Recovered { .. }))
+    });
+    driver.link_mut().go_to(hop(2), clock.now_ns()).unwrap();
+    until(&mut driver, &clock, "hop ACK", |e| {
+        *e == LinkEvent::HopAccepted
+    });
+    let seen_position = driver.link().last_position();
+    drop(driver);
+
+    let peer = report(peer);
+    check_signing(&peer);
+    let repositions = peer["repositions"].as_array().unwrap();
+    assert_eq!(repositions.len(), 2, "{peer}");
+    for (got, want) in repositions.iter().zip([targets[1], targets[2]]) {
+        assert_eq!(got[0], want.lat_e7());
+        assert_eq!(got[1], want.lon_e7());
+        assert_eq!(got[3], 3, "MAV_FRAME_GLOBAL_RELATIVE_ALT");
+    }
+    failsafe_reaction_s(&peer, "hold");
+    let p = seen_position.expect("GLOBAL_POSITION_INT from the peer");
+    assert!((p.lat_deg - 39.9637).abs() < 1e-6 && (p.relative_alt_m - 40.0).abs() < 1e-6);
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
