@@ -25,7 +25,7 @@ bash "$repo_root/scripts/fetch-models.sh"
 # pymavlink, for the link tests' vehicle peer (an implementation we did not write), into a
 # folder of its own: no virtualenv package needed, and the system Python is left alone.
 peers="$repo_root/.py-peers"
-if ! PYTHONPATH="$peers" python3 -c "import pymavlink" 2>/dev/null; then
+if [[ ! -d "$peers/pymavlink" ]]; then
     echo "setup: installing pymavlink into $peers"
     PIP_ROOT_USER_ACTION=ignore python3 -m pip install --quiet --disable-pip-version-check --target "$peers" "pymavlink==2.4.50"
 fi
