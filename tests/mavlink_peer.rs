@@ -109,9 +109,7 @@ fn until(
     let deadline = clock.now_ns() + 15_000 * MS;
     let mut seen = Vec::new();
     while clock.now_ns() < deadline {
-        driver
-            .step(clock.now_ns(), Duration::from_millis(10))
-            .unwrap();
+        driver.step(clock, Duration::from_millis(10)).unwrap();
         let events = driver.link_mut().take_events();
         let hit = events.iter().any(&done);
         seen.extend(events);
@@ -156,7 +154,9 @@ fn failsafe_reaction_s(peer: &Value, action: &str) -> f64 {
     assert_eq!(failsafe[0]["action"], action);
     let after = failsafe[0]["after_last_heartbeat_s"].as_f64().unwrap();
     eprintln!("failsafe ({action}) reached the peer {after:.3} s after its last heartbeat");
-    // The timeout is 1 s; the peer sends every 0.2 s and the link polls every ~10 ms.
+    // The timeout is 1 s from halo's receipt of the heartbeat, which comes after the peer
+    // sent it: never early. Late by at most a step (10 ms) plus scheduling; 2 s is a bound
+    // loose enough for the cross tests, where this side runs emulated.
     assert!((1.0..2.0).contains(&after), "{after}");
     after
 }

@@ -88,11 +88,13 @@ def main():
         msg = conn.recv_match(blocking=True, timeout=0.02)
         if msg is None:
             continue
+        # Stamp what arrived when it arrived, not when the wait began.
+        now = time.monotonic()
         kind = msg.get_type()
         if kind == "BAD_DATA":
             report["bad_frames"] += 1
             continue
-        last_from_halo = time.monotonic()
+        last_from_halo = now
         halo[0], halo[1] = msg.get_srcSystem(), msg.get_srcComponent()
         report["messages"][kind] = report["messages"].get(kind, 0) + 1
         if kind == "HEARTBEAT":

@@ -3,6 +3,8 @@
 
 use std::time::Duration;
 
+use halo_runtime::Clock;
+
 use super::autopilot::AutopilotLink;
 use super::wire::transport::Transport;
 use crate::Error;
@@ -48,7 +50,9 @@ impl LinkDriver {
 
     /// Sends what is queued, reads for at most `wait` (then whatever else is already
     /// there, up to a bound so a flood cannot hold the task), and runs the state machine.
-    pub fn step(&mut self, now_ns: u64, wait: Duration) -> Result<(), Error> {
+    /// Bytes are stamped when they arrive, not when the step began, so the heartbeat
+    /// timeout is measured from the heartbeat itself.
+    pub fn step(&mut self, clock: &dyn Clock, wait: Duration) -> Result<(), Error> {
         self.flush()?;
         let mut timeout = wait;
         for _ in 0..64 {
@@ -56,6 +60,7 @@ impl LinkDriver {
             if n == 0 {
                 break;
             }
+            let now_ns = clock.now_ns();
             if self.transport.is_datagram() {
                 self.link.on_datagram(&self.buffer[..n], now_ns);
             } else {
@@ -63,7 +68,7 @@ impl LinkDriver {
             }
             timeout = Duration::ZERO;
         }
-        self.link.poll(now_ns);
+        self.link.poll(clock.now_ns());
         self.flush()
     }
 
