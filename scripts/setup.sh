@@ -29,4 +29,9 @@ if [[ ! -d "$peers/pymavlink" ]]; then
     echo "setup: installing pymavlink into $peers"
     PIP_ROOT_USER_ACTION=ignore python3 -m pip install --quiet --disable-pip-version-check --target "$peers" "pymavlink==2.4.50"
 fi
+# mcap (with lz4 and zstandard), to read the flight recorder's logs back in the tests.
+if [[ ! -d "$peers/mcap" ]]; then
+    echo "setup: installing mcap into $peers"
+    PIP_ROOT_USER_ACTION=ignore python3 -m pip install --quiet --disable-pip-version-check --target "$peers" "mcap==1.6.0"
+fi
 echo "setup: done"

@@ -4,6 +4,8 @@
 //! request, hops, the link-loss failsafe and recovery.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -278,4 +280,118 @@ fn reposition_mode_hops_and_hold_on_link_loss() {
 
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// `halo sim --mavlink` against the peer: the simulated mission's hops reach the vehicle,
+/// signed, inside the world's fence, in the configured mode.
+fn sim_drives_the_peer(mode: &str, peer_args: &[&str]) -> (Value, Value) {
+    if !common::models_present() {
+        return (Value::Null, Value::Null);
+    }
+    let dir = std::env::temp_dir().join(format!("halo-sim-mavlink-{}-{mode}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let key = dir.join("signing.key");
+    std::fs::write(&key, hex(&KEY)).unwrap();
+    std::fs::set_permissions(&key, std::os::unix::fs::PermissionsExt::from_mode(0o600)).unwrap();
+    let config = dir.join("link.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[link]\nmode = \"{mode}\"\nheartbeat_timeout_s = 3.0\n[link.signing]\nkey_file = \"{}\"\nrequire = true\n",
+            key.display()
+        ),
+    )
+    .unwrap();
+    let key_hex = hex(&KEY);
+    let mut args = vec![
+        "--key-hex",
+        key_hex.as_str(),
+        "--silence-after",
+        "1000000",
+        "--duration-s",
+        "120",
+    ];
+    args.extend_from_slice(peer_args);
+    let (peer, port) = spawn_peer(&args);
+    let out_dir = dir.join("out");
+    let url = format!("udpout:127.0.0.1:{port}");
+    let out = common::halo(&[
+        "sim",
+        "--config",
+        config.to_str().unwrap(),
+        "--time-limit",
+        "12",
+        "--no-progress",
+        "--no-record",
+        "--mavlink",
+        &url,
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let result: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("result.json")).unwrap())
+            .unwrap();
+    let peer = report(peer);
+    check_signing(&peer);
+    let link = result["link"].clone();
+    assert_eq!(link["mode"], mode, "{link}");
+    assert!(link["guard"]["admitted"].as_u64().unwrap() > 0, "{link}");
+    assert_eq!(link["inbound"]["bad_signatures"], 0, "{link}");
+    assert!(
+        link["link"]["autopilot_heartbeats"].as_u64().unwrap() >= 5,
+        "{link}"
+    );
+    // Paced to the wall: 12 s of mission took at least 12 s.
+    assert!(result["wall_time_s"].as_f64().unwrap() >= 12.0, "{result}");
+    (peer, link)
+}
+
+/// Near the default `sim.origin_wgs84`: within the world (a few hundred metres).
+fn near_origin(lat_e7: &Value, lon_e7: &Value) -> bool {
+    let lat = lat_e7.as_f64().unwrap() * 1e-7;
+    let lon = lon_e7.as_f64().unwrap() * 1e-7;
+    (lat - 39.9496).abs() < 0.01 && (lon + 75.1862).abs() < 0.01
+}
+
+#[test]
+fn sim_sends_its_hops_as_repositions() {
+    let (peer, link) = sim_drives_the_peer("reposition", &[]);
+    if peer.is_null() {
+        return;
+    }
+    let repositions = peer["repositions"].as_array().unwrap();
+    assert!(repositions.len() >= 2, "{peer}");
+    for r in repositions {
+        assert!(near_origin(&r[0], &r[1]), "{r}");
+        assert_eq!(r[3], 3, "MAV_FRAME_GLOBAL_RELATIVE_ALT: {r}");
+    }
+    let acked = link["link"]["hops_acked"].as_u64().unwrap();
+    assert!(acked >= 1 && acked <= repositions.len() as u64, "{link}");
+}
+
+#[test]
+fn sim_uploads_the_grid_graph_and_switches_mission_items() {
+    let (peer, link) = sim_drives_the_peer("mission", &["--drop-request", "3"]);
+    if peer.is_null() {
+        return;
+    }
+    let nodes = link["graph_nodes"].as_u64().unwrap();
+    assert_eq!(peer["mission_count"], nodes, "{peer}");
+    assert_eq!(peer["mission_acked"], true, "{peer}");
+    // The peer never asked for item 3: halo timed out and sent item 2 again.
+    assert_eq!(peer["item_sends"]["2"], 2, "item 2 resent: {peer}");
+    for item in peer["mission_items"].as_object().unwrap().values() {
+        assert!(near_origin(&item[0], &item[1]), "{item}");
+    }
+    let current = peer["mission_current"].as_array().unwrap();
+    assert!(!current.is_empty(), "{peer}");
+    assert!(
+        current.iter().all(|c| c.as_u64().unwrap() < nodes),
+        "{peer}"
+    );
 }

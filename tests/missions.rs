@@ -63,6 +63,7 @@ fn run(name: &str, seed: u64, out: Option<PathBuf>) -> Option<MissionResult> {
         out_dir: out,
         mission_name: name.to_owned(),
         progress: None,
+        ..RunOptions::default()
     };
     Some(run_mission(&config, text, options).unwrap())
 }
@@ -112,6 +113,7 @@ fn a_mission_that_cannot_finish_ends_with_a_reason() {
         out_dir: None,
         mission_name: "no-lake".to_owned(),
         progress: None,
+        ..RunOptions::default()
     };
     let r = run_mission(&config, text, options).unwrap();
     assert!(!r.success);
@@ -135,6 +137,7 @@ fn a_misspelt_goal_class_is_refused_by_name() {
         out_dir: None,
         mission_name: "typo".to_owned(),
         progress: None,
+        ..RunOptions::default()
     };
     let e = run_mission(&config, text, options).unwrap_err().to_string();
     assert!(e.contains("blue_carr"), "{e}");

@@ -23,6 +23,16 @@ impl RealClock {
         }
     }
 
+    /// Blocks until this clock reads `ns` (at once if it already does): pacing a virtual
+    /// timeline to the wall, e.g. a simulation that drives a real autopilot.
+    #[allow(clippy::disallowed_methods)] // the runtime owns waiting
+    pub fn sleep_until(&self, ns: u64) {
+        let now = self.now_ns();
+        if ns > now {
+            std::thread::sleep(Duration::from_nanos(ns - now));
+        }
+    }
+
     /// The instant `ns` after this clock's epoch, for absolute-time waits.
     pub fn instant_at(&self, ns: u64) -> Instant {
         self.epoch + Duration::from_nanos(ns)

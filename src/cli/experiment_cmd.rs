@@ -139,6 +139,7 @@ fn table2(args: &Table2Args) -> anyhow::Result<ExitCode> {
             out_dir: None,
             mission_name: spec.mission.clone(),
             progress: None,
+            ..RunOptions::default()
         };
         let result = run_mission(&config, Arc::clone(&text), options)?;
         Ok(RunRecord::new(spec, &result))

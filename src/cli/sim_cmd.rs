@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use halo_sim::run::{MissionResult, Progress, RunOptions, run_mission};
 use halo_sim::world::World;
@@ -70,6 +71,62 @@ pub struct RunArgs {
     /// No progress lines.
     #[arg(long)]
     pub no_progress: bool,
+    /// The flight recorder's MCAP log (default: OUT/flight.mcap with --out, else
+    /// out/flights/MISSION-WORLD-seedN.mcap).
+    #[arg(long, conflicts_with = "no_record")]
+    pub record: Option<PathBuf>,
+    /// Do not write the MCAP log.
+    #[arg(long)]
+    pub no_record: bool,
+    /// Also send the hops to an autopilot (PX4 / ArduPilot SITL) over MAVLink 2, e.g.
+    /// udpout:127.0.0.1:14540 or udpin:0.0.0.0:14550; the run is then paced to real time.
+    /// Mode, signing and failsafe come from the [link] config.
+    #[arg(long)]
+    pub mavlink: Option<String>,
+}
+
+/// Where a mission's MCAP log goes (None with --no-record).
+fn record_path(
+    args: &RunArgs,
+    several: bool,
+    name: &str,
+    config: &HaloConfig,
+    out_dir: Option<&Path>,
+) -> Option<PathBuf> {
+    if args.no_record {
+        return None;
+    }
+    Some(match (&args.record, out_dir) {
+        (Some(path), _) if several => {
+            let stem = path
+                .file_stem()
+                .map_or("flight".into(), |s| s.to_string_lossy());
+            path.with_file_name(format!("{stem}-{name}.mcap"))
+        }
+        (Some(path), _) => path.clone(),
+        (None, Some(dir)) => dir.join("flight.mcap"),
+        (None, None) => PathBuf::from("out/flights").join(format!(
+            "{name}-{}-seed{}.mcap",
+            config.sim.world, config.sim.seed
+        )),
+    })
+}
+
+/// SIGINT / SIGTERM end the mission in order (maps, deadline report and log finished); a
+/// second one exits at once.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let handler_flag = Arc::clone(&flag);
+    let installed = ctrlc::set_handler(move || {
+        if handler_flag.swap(true, Ordering::Relaxed) {
+            std::process::exit(130);
+        }
+        eprintln!("interrupted: finishing the run and its flight log (again to quit now)");
+    });
+    if let Err(e) = installed {
+        tracing::warn!("no SIGINT/SIGTERM handler ({e}): an interrupt loses the log summary");
+    }
+    flag
 }
 
 fn flags_toml(args: &RunArgs) -> anyhow::Result<String> {
@@ -142,6 +199,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
         }],
     };
     let flags = flags_toml(args)?;
+    let interrupt = interrupt_flag();
     let mut text: Option<Arc<dyn TextEncoder>> = None;
     let mut all_ok = true;
     for m in &missions {
@@ -171,6 +229,13 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
             }
         });
         let show = !args.no_progress;
+        let record = record_path(
+            args,
+            missions.len() > 1,
+            &m.name,
+            &config,
+            out_dir.as_deref(),
+        );
         let options = RunOptions {
             out_dir: out_dir.clone(),
             mission_name: m.name.clone(),
@@ -179,6 +244,9 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
                     print_progress(p);
                 }
             })),
+            record,
+            interrupt: Some(Arc::clone(&interrupt)),
+            mavlink: args.mavlink.clone(),
         };
         eprintln!(
             "mission {}: world {} seed {}, planner {}",
@@ -189,7 +257,18 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
         if let Some(dir) = out_dir {
             eprintln!("wrote {}", dir.join("result.json").display());
         }
+        if let Some(log) = &result.flight_log {
+            let messages: u64 = log.messages.values().sum();
+            eprintln!(
+                "flight log {} ({messages} messages on {} topics)",
+                log.path,
+                log.messages.len()
+            );
+        }
         all_ok &= result.success;
+        if interrupt.load(Ordering::Relaxed) {
+            return Ok(ExitCode::from(130));
+        }
     }
     Ok(if all_ok {
         ExitCode::SUCCESS
@@ -240,6 +319,23 @@ fn print_summary(r: &MissionResult) {
         r.kernel_backend,
         r.feature_bytes_per_m2
     );
+    println!("stopped: {}", r.stop_reason);
+    if let Some(link) = &r.link {
+        println!(
+            "MAVLink {} ({} mode, {} graph nodes): link {}, {} hops sent, {} acknowledged, {} failed, {} held; {} messages in, {} refused; guard refused {}",
+            link.url,
+            link.mode,
+            link.graph_nodes,
+            link.state,
+            link.link.hops_sent,
+            link.link.hops_acked,
+            link.hops_failed,
+            link.link.hops_held,
+            link.inbound.frames,
+            link.inbound.rejected(),
+            link.guard.refused()
+        );
+    }
     println!("\n{}", r.deadlines.table());
 }
 

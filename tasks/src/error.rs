@@ -21,6 +21,10 @@ pub enum Error {
     /// The flight link's plan, fence or waypoint graph cannot be used.
     #[error("flight link: {0}")]
     Link(String),
+    #[error(transparent)]
+    Wire(#[from] halo_wire::WireError),
+    #[error("flight recorder {path}: {reason}")]
+    Record { path: PathBuf, reason: String },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,

@@ -14,5 +14,6 @@ pub mod mapping;
 pub mod mission;
 pub mod perception;
 pub mod planning;
+pub mod record;
 
 pub use error::{ConfigError, ConfigProblem, Error};

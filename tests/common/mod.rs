@@ -7,6 +7,11 @@ use std::process::{Command, Output};
 /// The binary, through `HALO_TEST_RUNNER` when set (e.g. `qemu-aarch64 -L /` for the
 /// cross tests: cargo's target runner wraps test executables, not what they spawn).
 pub fn halo(args: &[&str]) -> Output {
+    halo_command(args).output().unwrap()
+}
+
+/// The binary as a command to spawn (for tests that signal it or read it as it runs).
+pub fn halo_command(args: &[&str]) -> Command {
     let runner = std::env::var("HALO_TEST_RUNNER").unwrap_or_default();
     let mut words = runner.split_whitespace();
     let mut command = match words.next() {
@@ -17,11 +22,29 @@ pub fn halo(args: &[&str]) -> Output {
         }
         None => Command::new(env!("CARGO_BIN_EXE_halo")),
     };
+    command.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
     command
+}
+
+/// Runs a helper script of tests/peers with the Python packages scripts/setup.sh installs
+/// into .py-peers, and returns its JSON report.
+pub fn python_peer(script: &str, args: &[&str]) -> serde_json::Value {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let site = root.join(".py-peers");
+    let output = Command::new("python3")
+        .arg(root.join("tests/peers").join(script))
         .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("PYTHONPATH", &site)
         .output()
-        .unwrap()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "{script} failed ({}): {stdout}\n{}",
+        output.status,
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_str(&stdout).unwrap()
 }
 
 pub fn scratch(name: &str, text: &str) -> PathBuf {

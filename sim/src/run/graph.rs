@@ -1,12 +1,15 @@
 //! The mission's task graph: each box of DESIGN.md's data flow as a runtime task with the
 //! timing from config, sharing one [`MissionState`].
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use halo_runtime::{JobContext, Queue, TaskGraph, Trigger, ms_to_ns};
+use halo_runtime::{JobContext, Queue, RealClock, TaskGraph, Trigger, ms_to_ns};
 use halo_tasks::config::HaloConfig;
+use halo_tasks::link::FlightLink;
 use halo_tasks::perception::PatchFeatures;
 
+use super::record::MissionRecorder;
 use super::state::{CapturedFrame, MissionState, Observation};
 use crate::SimError;
 use crate::image_encoder::SimImageEncoder;
@@ -25,8 +28,30 @@ pub struct Progress {
 
 pub type ProgressSink = Box<dyn FnMut(&Progress) + Send>;
 
+/// What the run attaches to the graph besides the mission: progress lines, the flight
+/// recorder, the interrupt flag.
+pub struct Hooks {
+    pub progress: ProgressSink,
+    pub recorder: Arc<Mutex<Option<MissionRecorder>>>,
+    pub interrupt: Option<Arc<AtomicBool>>,
+    pub link: Arc<Mutex<Option<FlightLink>>>,
+}
+
 /// The first error any task hit; the run stops on it.
 pub type ErrorSlot = Arc<Mutex<Option<SimError>>>;
+
+fn lock_recorder(
+    recorder: &Arc<Mutex<Option<MissionRecorder>>>,
+) -> MutexGuard<'_, Option<MissionRecorder>> {
+    recorder
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn lock_link(link: &Arc<Mutex<Option<FlightLink>>>) -> MutexGuard<'_, Option<FlightLink>> {
+    link.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
 
 fn lock(state: &Arc<Mutex<MissionState>>) -> MutexGuard<'_, MissionState> {
     // A panicking task already aborted the run; the state is still the best record of it.
@@ -60,8 +85,14 @@ pub fn build(
     state: &Arc<Mutex<MissionState>>,
     mut encoder: SimImageEncoder,
     errors: &ErrorSlot,
-    mut progress: ProgressSink,
+    hooks: Hooks,
 ) -> Result<TaskGraph, SimError> {
+    let Hooks {
+        mut progress,
+        recorder,
+        interrupt,
+        link,
+    } = hooks;
     let rt = &config.runtime;
     let t = &rt.tasks;
     let spec = |name: &str, timing: &halo_runtime::TaskTiming| timing.to_spec(name);
@@ -232,12 +263,51 @@ pub fn build(
             },
         )?;
     }
-    // monitor: progress for people.
+    // link: the autopilot over MAVLink (with --mavlink), on the wall clock its timeouts need.
+    if lock_link(&link).is_some() {
+        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let wall = RealClock::new();
+        graph.periodic(spec("link", &t.link)?, move |ctx: &mut JobContext<'_>| {
+            let mut slot = lock_link(&link);
+            let Some(link) = slot.as_mut() else {
+                return;
+            };
+            guarded(&state, &errors, ctx, |s, _| {
+                let here = s.vehicle_m().map(f64::from);
+                let target = s.route.first().map(|p| p.map(f64::from));
+                link.step(&wall, here, target)?;
+                Ok(())
+            });
+        })?;
+    }
+    // record: the flight recorder's samples.
+    if lock_recorder(&recorder).is_some() {
+        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        graph.periodic(
+            spec("record", &t.record)?,
+            move |ctx: &mut JobContext<'_>| {
+                let mut slot = lock_recorder(&recorder);
+                let Some(recorder) = slot.as_mut() else {
+                    return;
+                };
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    recorder.sample(s, ctx.release_ns())
+                });
+            },
+        )?;
+    }
+    // monitor: progress for people; an interrupt ends the run.
     {
         let state = Arc::clone(state);
         graph.periodic(
             spec("monitor", &t.monitor)?,
             move |ctx: &mut JobContext<'_>| {
+                if interrupt
+                    .as_ref()
+                    .is_some_and(|flag| flag.load(Ordering::Relaxed))
+                {
+                    ctx.request_stop("interrupted");
+                }
                 let s = lock(&state);
                 let odometry = s.vehicle.odometry();
                 let region = s.planner.target().map(|r| {

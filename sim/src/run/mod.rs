@@ -1,24 +1,29 @@
 //! A whole language-conditioned mission on the virtual clock: the simulator as camera, GPS and
 //! vehicle; the real map, planner and mission logic of `halo-tasks`; every box a runtime task.
 
+mod geo;
 mod graph;
+mod record;
 mod result;
 mod snapshot;
 mod state;
 mod track;
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 
 use halo_kernels::{Backend, Capacity, GridGeometry, Kernels};
-use halo_runtime::{Stopwatch, VirtualScheduler};
+use halo_runtime::{DeadlineReport, RealClock, Stopwatch, VirtualScheduler};
 use halo_tasks::config::{HaloConfig, KernelBackend};
+use halo_tasks::link::{FlightLink, GraphRules, WaypointGraph};
 use halo_tasks::mapping::SemanticMap;
 use halo_tasks::perception::TextEncoder;
 use halo_tasks::planning::planner_by_name;
 
 pub use graph::{Progress, ProgressSink};
-pub use result::{MissionResult, TaskResult, competitive_ratio};
+pub use record::{MissionRecorder, topics};
+pub use result::{FlightLog, MissionResult, TaskResult, competitive_ratio};
 pub use snapshot::render_snapshot;
 pub use state::MissionState;
 
@@ -35,6 +40,13 @@ pub struct RunOptions {
     /// The name the result is filed under.
     pub mission_name: String,
     pub progress: Option<ProgressSink>,
+    /// Write the flight recorder's MCAP log here.
+    pub record: Option<PathBuf>,
+    /// Set (by a SIGINT / SIGTERM handler) to end the run early; everything recorded is kept.
+    pub interrupt: Option<Arc<AtomicBool>>,
+    /// Also send the mission's hops to an autopilot at this MAVLink URL (e.g. a PX4 or
+    /// ArduPilot SITL); the run is then paced to the wall clock.
+    pub mavlink: Option<String>,
 }
 
 impl std::fmt::Debug for RunOptions {
@@ -42,6 +54,8 @@ impl std::fmt::Debug for RunOptions {
         f.debug_struct("RunOptions")
             .field("out_dir", &self.out_dir)
             .field("mission_name", &self.mission_name)
+            .field("record", &self.record)
+            .field("mavlink", &self.mavlink)
             .finish_non_exhaustive()
     }
 }
@@ -138,27 +152,72 @@ pub fn run_mission(
         }));
     }
     state.start_task(0, 0)?;
+    let recorder = match &options.record {
+        Some(path) => Some(MissionRecorder::create(path, &state)?),
+        None => None,
+    };
+    let recorder = Arc::new(Mutex::new(recorder));
+    let flight_link = match &options.mavlink {
+        Some(url) => {
+            let fence = geo::world_fence(config, &state.world);
+            let graph =
+                WaypointGraph::grid(&fence, config.link.grid_spacing_m, &GraphRules::default())?;
+            let link =
+                FlightLink::open(&config.link, url, fence, graph, config.vehicle.altitude_m)?;
+            tracing::info!(url, mode = ?config.link.mode, "MAVLink: sending the mission's hops; pacing to the wall clock");
+            Some(link)
+        }
+        None => None,
+    };
+    let flight_link = Arc::new(Mutex::new(flight_link));
     let state = Arc::new(Mutex::new(state));
     let errors = Arc::new(Mutex::new(None));
     let progress = options
         .progress
         .take()
         .unwrap_or_else(|| Box::new(|_: &Progress| {}));
-    let graph = graph::build(config, &state, encoder, &errors, progress)?;
+    let hooks = graph::Hooks {
+        progress,
+        recorder: Arc::clone(&recorder),
+        interrupt: options.interrupt.clone(),
+        link: Arc::clone(&flight_link),
+    };
+    let graph = graph::build(config, &state, encoder, &errors, hooks)?;
     let mut scheduler = VirtualScheduler::new(graph, config.runtime.virtual_cores as usize);
     // One period past the limit, so the vehicle task sees the limit and ends the mission.
     let end_ns = ((config.mission.time_limit_s + 1.0) * 1e9) as u64;
-    let deadlines = scheduler.run_until(end_ns);
-    if let Some(e) = errors
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-        .take()
-    {
-        return Err(e);
-    }
+    let deadlines = if options.mavlink.is_some() {
+        run_paced(&mut scheduler, end_ns)
+    } else {
+        scheduler.run_until(end_ns)
+    };
     let s = state
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let error = errors
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .take();
+    let stop_reason = match (&error, &deadlines.stop_reason) {
+        (Some(e), _) => format!("error: {e}"),
+        (None, Some(reason)) => reason.clone(),
+        (None, None) => "time limit".to_owned(),
+    };
+    let flight_log = recorder
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .take()
+        .map(|mut r| {
+            r.finish(&s, scheduler.now_ns(), &deadlines, &stop_reason)
+                .map(|()| FlightLog {
+                    path: r.path().display().to_string(),
+                    messages: r.counts().clone(),
+                })
+        })
+        .transpose()?;
+    if let Some(e) = error {
+        return Err(e);
+    }
     let sim_time_s = scheduler.now_ns() as f64 * 1e-9;
     let wall_time_s = wall.elapsed_ns() as f64 * 1e-9;
     let tasks = s.results.clone();
@@ -184,6 +243,13 @@ pub fn run_mission(
         kernel_backend,
         trajectory_m: s.trajectory.clone(),
         deadlines,
+        stop_reason,
+        flight_log,
+        link: flight_link
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .as_ref()
+            .map(FlightLink::report),
     };
     if let Some(dir) = &options.out_dir {
         write_png(&render_snapshot(&s), &dir.join("final_map.png"))?;
@@ -195,6 +261,23 @@ pub fn run_mission(
         std::fs::write(&path, text).map_err(|source| SimError::Io { path, source })?;
     }
     Ok(result)
+}
+
+/// Virtual time advanced in steps this long, each once the wall clock has caught up.
+const PACE_STEP_NS: u64 = 10_000_000;
+
+/// The virtual timeline at wall-clock speed, so an autopilot on the other end of the link
+/// sees hops at the rate the mission makes them.
+fn run_paced(scheduler: &mut VirtualScheduler, end_ns: u64) -> DeadlineReport {
+    let wall = RealClock::new();
+    let stop = scheduler.stop_handle();
+    let mut t = 0;
+    while t < end_ns && !stop.is_stopped() {
+        t = (t + PACE_STEP_NS).min(end_ns);
+        scheduler.advance_until(t);
+        wall.sleep_until(t);
+    }
+    scheduler.report()
 }
 
 fn write_png(image: &image::RgbImage, path: &Path) -> Result<(), SimError> {

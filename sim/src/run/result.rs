@@ -48,6 +48,13 @@ pub struct MissionResult {
     /// Where the vehicle flew, a point per metre (world x, y).
     pub trajectory_m: Vec<[f32; 2]>,
     pub deadlines: halo_runtime::DeadlineReport,
+    /// Why the run ended: "mission complete", the time limit, an interrupt, an error.
+    pub stop_reason: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flight_log: Option<FlightLog>,
+    /// What the MAVLink link did (with `--mavlink`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub link: Option<halo_tasks::link::FlightLinkReport>,
 }
 
 /// CR as HALO scores it: optimal over travelled; a task already satisfied where it began
@@ -73,4 +80,11 @@ mod tests {
         assert_eq!(competitive_ratio(true, 0.0, 0.0), 1.0);
         assert_eq!(competitive_ratio(true, 0.0, 10.0), 0.0);
     }
+}
+
+/// The flight recorder's MCAP file and what went into it, by topic.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FlightLog {
+    pub path: String,
+    pub messages: std::collections::BTreeMap<String, u64>,
 }

@@ -14,7 +14,7 @@ use super::result::{TaskResult, competitive_ratio};
 use super::track::PoseEstimator;
 use crate::camera::{Frame, NadirCamera};
 use crate::world::World;
-use crate::{GpsSensor, Imu, SimError, Vehicle};
+use crate::{GpsFix, GpsSensor, Imu, SimError, Vehicle};
 
 /// The task being worked on.
 #[derive(Debug)]
@@ -70,6 +70,9 @@ pub struct MissionState {
     pub route: Vec<[f32; 2]>,
     pub trajectory: Vec<[f32; 2]>,
     pub finished: Option<String>,
+    /// The last GPS fix the estimator saw and its estimate, for the flight recorder.
+    pub last_gps_fix: Option<GpsFix>,
+    pub estimated_world_from_body: Option<Affine3A>,
     /// Called with (task index, state) when a task ends, to write snapshots.
     pub on_task_end: Option<TaskEndHook>,
 }
@@ -146,6 +149,8 @@ impl MissionState {
             route: Vec::new(),
             trajectory: vec![odometry.position_in_world.truncate().as_vec2().to_array()],
             finished: None,
+            last_gps_fix: None,
+            estimated_world_from_body: None,
             on_task_end: None,
         })
     }
@@ -280,6 +285,10 @@ impl MissionState {
         let (_, rotation, _) = truth.to_scale_rotation_translation();
         let attitude = self.imu.measure(now_ns, rotation).world_from_body;
         let world_from_body = Affine3A::from_rotation_translation(attitude, position.as_vec3());
+        if fix.is_some() {
+            self.last_gps_fix = fix;
+        }
+        self.estimated_world_from_body = Some(world_from_body);
         self.camera.world_from_camera(&world_from_body)
     }
 

@@ -39,6 +39,9 @@ pub struct LinkConfig {
     pub retries: u32,
     pub min_altitude_m: f64,
     pub max_altitude_m: f64,
+    /// Without waypoints in a plan (and in `halo sim --mavlink`), the waypoint graph is a
+    /// square grid of this spacing inside the fence.
+    pub grid_spacing_m: f64,
     pub signing: SigningConfig,
 }
 
@@ -56,6 +59,7 @@ impl Default for LinkConfig {
             retries: 5,
             min_altitude_m: 10.0,
             max_altitude_m: 120.0,
+            grid_spacing_m: 25.0,
             signing: SigningConfig::default(),
         }
     }
@@ -67,6 +71,18 @@ impl Validate for LinkConfig {
         check.positive("heartbeat_timeout_s", self.heartbeat_timeout_s, "seconds");
         check.positive("retry_timeout_ms", self.retry_timeout_ms, "milliseconds");
         check.non_negative("min_altitude_m", self.min_altitude_m, "metres");
+        if !(self.grid_spacing_m.is_finite()
+            && self.grid_spacing_m > 0.0
+            && self.grid_spacing_m <= 100.0)
+        {
+            check.fail(
+                "grid_spacing_m",
+                format!(
+                    "expected metres in (0, 100] (Air-router's longest edge), got {}",
+                    self.grid_spacing_m
+                ),
+            );
+        }
         if !(self.max_altitude_m.is_finite() && self.max_altitude_m > self.min_altitude_m) {
             check.fail(
                 "max_altitude_m",

@@ -12,6 +12,7 @@ mod mapping;
 mod mission;
 mod perception;
 mod planner;
+mod recorder;
 mod runtime;
 mod sim;
 
@@ -26,6 +27,7 @@ pub use mapping::{FeatureStorage, FrontierConfig, GeometrySource, KernelBackend,
 pub use mission::{MissionConfig, TaskConfig, TerminationKind};
 pub use perception::{Accelerator, PerceptionConfig, RelevancyConfig, TextEncoderConfig};
 pub use planner::{PLANNERS, PlannerConfig};
+pub use recorder::RecorderConfig;
 pub use runtime::{DemoConfig, DemoTask, RuntimeSection, SystemQueues, SystemTasks};
 pub use sim::{GpsNoiseConfig, ImuNoiseConfig, SimConfig, SimImageEncoderConfig, WORLDS};
 
@@ -44,6 +46,7 @@ pub struct HaloConfig {
     pub mission: MissionConfig,
     pub sim: SimConfig,
     pub link: LinkConfig,
+    pub recorder: RecorderConfig,
 }
 
 pub use vehicle::VehicleConfig;
@@ -60,6 +63,7 @@ impl Validate for HaloConfig {
         check.section("mission", &self.mission);
         check.section("sim", &self.sim);
         check.section("link", &self.link);
+        check.section("recorder", &self.recorder);
         if self.link.max_altitude_m < self.vehicle.altitude_m
             || self.link.min_altitude_m > self.vehicle.altitude_m
         {

@@ -80,11 +80,12 @@ pub struct SystemTasks {
     pub vehicle: TaskTiming,
     pub link: TaskTiming,
     pub monitor: TaskTiming,
+    pub record: TaskTiming,
 }
 
 impl SystemTasks {
     /// Every task with its config name, in graph order.
-    pub fn all(&self) -> [(&'static str, &TaskTiming); 11] {
+    pub fn all(&self) -> [(&'static str, &TaskTiming); 12] {
         [
             ("camera", &self.camera),
             ("perceive", &self.perceive),
@@ -97,6 +98,7 @@ impl SystemTasks {
             ("vehicle", &self.vehicle),
             ("link", &self.link),
             ("monitor", &self.monitor),
+            ("record", &self.record),
         ]
     }
 }
@@ -117,6 +119,8 @@ impl Default for SystemTasks {
             vehicle: TaskTiming::periodic(50.0),
             link: TaskTiming::periodic(100.0),
             monitor: TaskTiming::periodic(1000.0),
+            // The flight recorder samples poses at 5 Hz (GPS fixes are logged as they come).
+            record: TaskTiming::periodic(200.0),
         }
     }
 }

@@ -11,6 +11,9 @@ pub struct SimConfig {
     pub seed: u64,
     /// Where the vehicle starts, in world metres (x east, y north); `None` = the world's default.
     pub start_xy_m: Option<[f64; 2]>,
+    /// Where the world's origin is on the globe: [latitude deg, longitude deg, altitude m
+    /// above the WGS84 ellipsoid]. The GPS log and `--mavlink` hops are placed from it.
+    pub origin_wgs84: [f64; 3],
     pub gps: GpsNoiseConfig,
     pub imu: ImuNoiseConfig,
     pub image_encoder: SimImageEncoderConfig,
@@ -22,6 +25,8 @@ impl Default for SimConfig {
             world: "polycity".to_owned(),
             seed: 0,
             start_xy_m: None,
+            // Penn Park, Philadelphia (beside GRASP), at ground level.
+            origin_wgs84: [39.9496, -75.1862, 10.0],
             gps: GpsNoiseConfig::default(),
             imu: ImuNoiseConfig::default(),
             image_encoder: SimImageEncoderConfig::default(),
@@ -45,6 +50,15 @@ impl Validate for SimConfig {
             check.fail(
                 "start_xy_m",
                 format!("expected finite metres, got [{x}, {y}]"),
+            );
+        }
+        let [lat, lon, alt] = self.origin_wgs84;
+        if !(lat.abs() <= 89.0 && lon.abs() <= 180.0 && alt.is_finite()) {
+            check.fail(
+                "origin_wgs84",
+                format!(
+                    "expected [latitude within +-89 deg, longitude within +-180 deg, finite altitude m], got [{lat}, {lon}, {alt}]"
+                ),
             );
         }
         check.section("gps", &self.gps);

@@ -169,6 +169,13 @@ pub struct GuardCounts {
     pub altitude: u64,
 }
 
+impl GuardCounts {
+    /// Positions refused, whatever the reason.
+    pub fn refused(&self) -> u64 {
+        self.not_finite + self.outside_inclusion + self.inside_exclusion + self.altitude
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct Guard {
     fence: Fence,

@@ -7,6 +7,9 @@ use super::fence::{Fence, Polygon};
 use super::plan::Plan;
 use crate::Error;
 
+/// How much further than the fence margin a generated grid point must be from the fence.
+const GRID_SLACK_M: f64 = 0.05;
+
 /// Air-router's defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GraphRules {
@@ -167,8 +170,10 @@ impl WaypointGraph {
         for r in 0..=rows {
             for c in 0..=cols {
                 let xy = [lo[0] + c as f64 * spacing_m, lo[1] + r as f64 * spacing_m];
+                // The slack keeps a point exactly at the margin out: the guard checks the
+                // position again after its rounding to 1e-7 degrees (about a centimetre).
                 let inside = fence.inclusion.contains(xy)
-                    && fence.inclusion.boundary_distance(xy) >= fence.margin_m;
+                    && fence.inclusion.boundary_distance(xy) >= fence.margin_m + GRID_SLACK_M;
                 let clear = fence
                     .exclusions
                     .iter()

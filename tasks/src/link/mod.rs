@@ -6,22 +6,23 @@ pub mod autopilot;
 pub mod driver;
 pub mod export;
 pub mod fence;
+pub mod flight;
 pub mod geodesy;
 pub mod graph;
 pub mod health;
 pub mod plan;
-pub mod signing_key;
 pub mod upload;
-pub mod wire;
 
 pub use autopilot::{AutopilotLink, Hop, LinkEvent, LinkSettings, LinkStats, ReportedPosition};
 pub use driver::LinkDriver;
 pub use fence::{Admitted, Fence, Guard, GuardCounts, Polygon, Violation};
+pub use flight::{FlightLink, FlightLinkReport, signer_from_config};
 pub use geodesy::{Enu, Geodetic, LocalFrame};
 pub use graph::{GraphRules, Node, WaypointGraph};
+pub use halo_wire as wire;
+pub use halo_wire::SigningKey;
 pub use health::{HealthEvent, LinkHealth, LinkState};
 pub use plan::{Plan, PlanWaypoint};
-pub use signing_key::SigningKey;
 pub use upload::{MissionUpload, UploadSend, UploadStep};
 
 #[cfg(test)]

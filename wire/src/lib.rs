@@ -1,19 +1,23 @@
 //! MAVLink 2 on the wire: framing and signatures in ([`Inbound`]), encoding and signing out
-//! ([`Outbound`]), and the byte transports ([`transport`]). The message types are the mavlink
-//! crate's common dialect.
+//! ([`Outbound`]), the signing key ([`SigningKey`]) and the byte transports ([`transport`]).
+//! The message types are the mavlink crate's common dialect.
+//!
+//! A crate of its own, apart from halo's models and kernels, so that the fuzz target on the
+//! inbound path (fuzz/) builds in a minute.
 
+mod error;
 mod inbound;
 mod outbound;
+mod signing_key;
 pub mod transport;
 
-#[cfg(test)]
-use inbound::MAX_FRAME_LEN;
-pub use inbound::{Inbound, InboundCounts, InboundSigning};
+pub use inbound::{Inbound, InboundCounts, InboundSigning, MAX_FRAME_LEN};
 pub use mavlink::MavHeader;
 pub use mavlink::dialects::common as msg;
 pub use outbound::Outbound;
 
-use super::SigningKey;
+pub use error::WireError;
+pub use signing_key::SigningKey;
 
 pub(crate) const STX_V2: u8 = 0xFD;
 pub(crate) const STX_V1: u8 = 0xFE;

@@ -8,8 +8,20 @@ use mavlink::dialects::common::{
 use mavlink::{MAVLinkV1MessageRaw, MAVLinkV2MessageRaw};
 
 use super::*;
-use crate::link::SigningKey;
-use crate::planning::atsp::SplitMix64;
+
+/// A fixed-seed generator (SplitMix64), so the noise, and what it happens to contain, is
+/// the same on every run.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+}
 
 fn heartbeat() -> MavMessage {
     MavMessage::HEARTBEAT(HEARTBEAT_DATA {

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use crate::Error;
+use crate::WireError as Error;
 
 /// A 32-byte MAVLink signing secret (redacted in `Debug`).
 #[derive(Clone, PartialEq, Eq)]

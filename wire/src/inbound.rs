@@ -10,7 +10,7 @@ use mavlink::dialects::common::MavMessage;
 use mavlink::{MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, Message};
 use serde::Serialize;
 
-use super::{SIGNATURE_LEN, STX_V1, STX_V2, Signer, signature_timestamp_now};
+use crate::{SIGNATURE_LEN, STX_V1, STX_V2, Signer, signature_timestamp_now};
 
 const HEADER_LEN: usize = 10;
 const CRC_LEN: usize = 2;
@@ -249,7 +249,7 @@ impl Inbound {
 }
 
 /// The longest MAVLink 2 frame: header, 255 payload bytes, CRC, signature.
-pub(crate) const MAX_FRAME_LEN: usize = HEADER_LEN + 255 + CRC_LEN + SIGNATURE_LEN;
+pub const MAX_FRAME_LEN: usize = HEADER_LEN + 255 + CRC_LEN + SIGNATURE_LEN;
 
 enum Step {
     /// The frame is not complete yet.

@@ -4,7 +4,7 @@
 use mavlink::dialects::common::MavMessage;
 use mavlink::{MAVLinkV2MessageRaw, MavHeader};
 
-use super::{Signer, signature_timestamp_now};
+use crate::{Signer, signature_timestamp_now};
 
 #[derive(Debug)]
 pub struct Outbound {

@@ -6,7 +6,7 @@ use std::io::{ErrorKind, Read, Write};
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::time::Duration;
 
-use crate::Error;
+use crate::WireError as Error;
 
 /// A byte pipe to the autopilot. Both ends are blocking with a bounded wait, so the link
 /// task never stalls the scheduler for longer than the wait it asked for.

@@ -1,0 +1,243 @@
+//! The planner's waypoints to the autopilot: each one is snapped to the safe waypoint graph,
+//! the next node along the graph's shortest path becomes the hop, the guard admits it (or
+//! it is refused and counted), and the link sends it when the previous hop is settled. The
+//! same object drives `halo sim --mavlink` and `halo fly`.
+
+use std::time::Duration;
+
+use halo_runtime::Clock;
+use serde::Serialize;
+
+use super::autopilot::{AutopilotLink, Hop, LinkEvent, LinkSettings, LinkStats};
+use super::driver::LinkDriver;
+use super::fence::{Fence, Guard, GuardCounts};
+use super::geodesy::Enu;
+use super::graph::WaypointGraph;
+use super::health::LinkState;
+use super::wire::transport::Endpoint;
+use super::wire::{InboundCounts, Signer, SigningKey};
+use crate::Error;
+use crate::config::{CommandMode, LinkConfig};
+
+/// What the link did over a run, for the run report.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct FlightLinkReport {
+    pub url: String,
+    pub mode: String,
+    pub state: String,
+    pub graph_nodes: usize,
+    pub hops_planned: u64,
+    pub link: LinkStats,
+    pub guard: GuardCounts,
+    pub inbound: InboundCounts,
+    pub uploads_failed: u64,
+    pub hops_failed: u64,
+}
+
+pub struct FlightLink {
+    driver: LinkDriver,
+    guard: Guard,
+    graph: WaypointGraph,
+    mode: CommandMode,
+    altitude_m: f64,
+    url: String,
+    uploaded: bool,
+    upload_started: bool,
+    /// The graph node last sent as a hop.
+    sent_node: Option<usize>,
+    hops_planned: u64,
+    uploads_failed: u64,
+    hops_failed: u64,
+}
+
+impl std::fmt::Debug for FlightLink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FlightLink")
+            .field("url", &self.url)
+            .field("mode", &self.mode)
+            .field("sent_node", &self.sent_node)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The signer the config asks for: a key file when signing is on (the default).
+pub fn signer_from_config(config: &LinkConfig) -> Result<Option<Signer>, Error> {
+    if !config.signing.enabled {
+        return Ok(None);
+    }
+    let path = config.signing.key_file.as_ref().ok_or_else(|| {
+        Error::Link(
+            "link.signing.enabled needs link.signing.key_file (32 bytes, or 64 hex digits, \
+             readable only by you); or set link.signing.enabled = false"
+                .to_owned(),
+        )
+    })?;
+    Ok(Some(Signer::new(
+        SigningKey::load(path)?,
+        config.signing.link_id,
+    )))
+}
+
+impl FlightLink {
+    /// Opens `url` (`udpout:`, `udpin:`, `serial:`) with the config's settings and key.
+    pub fn open(
+        config: &LinkConfig,
+        url: &str,
+        fence: Fence,
+        graph: WaypointGraph,
+        altitude_m: f64,
+    ) -> Result<Self, Error> {
+        let signer = signer_from_config(config)?;
+        let transport = Endpoint::parse(url)?.open()?;
+        let link = AutopilotLink::new(LinkSettings::from_config(config, signer));
+        Ok(Self {
+            driver: LinkDriver::new(link, transport),
+            guard: Guard::new(fence),
+            graph,
+            mode: config.mode,
+            altitude_m,
+            url: url.to_owned(),
+            uploaded: false,
+            upload_started: false,
+            sent_node: None,
+            hops_planned: 0,
+            uploads_failed: 0,
+            hops_failed: 0,
+        })
+    }
+
+    pub fn link(&self) -> &AutopilotLink {
+        self.driver.link()
+    }
+
+    fn at(&self, xy: [f64; 2]) -> Enu {
+        Enu {
+            e: xy[0],
+            n: xy[1],
+            u: self.altitude_m,
+        }
+    }
+
+    /// One link job: bytes in and out, the mission upload once the autopilot is there, and
+    /// a hop towards `target_xy` (ENU metres) from `here_xy` when one is due.
+    pub fn step(
+        &mut self,
+        clock: &dyn Clock,
+        here_xy: [f64; 2],
+        target_xy: Option<[f64; 2]>,
+    ) -> Result<Vec<LinkEvent>, Error> {
+        self.driver.step(clock, Duration::ZERO)?;
+        let events = self.driver.link_mut().take_events();
+        for event in &events {
+            match event {
+                LinkEvent::UploadDone => self.uploaded = true,
+                LinkEvent::UploadFailed(why) => {
+                    tracing::warn!("mission upload failed: {why}; retrying");
+                    self.uploads_failed += 1;
+                    self.upload_started = false;
+                }
+                LinkEvent::HopFailed(why) => {
+                    tracing::warn!("hop failed: {why}");
+                    self.hops_failed += 1;
+                    self.sent_node = None;
+                }
+                _ => {}
+            }
+        }
+        let now_ns = clock.now_ns();
+        if self.mode == CommandMode::Mission && !self.upload_started {
+            if self.link().autopilot().is_none() {
+                return Ok(events);
+            }
+            let items = self.mission_items()?;
+            self.driver.link_mut().upload_mission(items, now_ns)?;
+            self.upload_started = true;
+        }
+        let ready = self.mode == CommandMode::Reposition || self.uploaded;
+        if let Some(target) = target_xy
+            && ready
+            && self.link().state() == LinkState::Healthy
+            && !self.link().command_in_flight()
+        {
+            self.hop_towards(here_xy, target, now_ns);
+        }
+        Ok(events)
+    }
+
+    /// Every graph node, admitted, in node order (a hop's mission item is its node index):
+    /// a node the guard refuses makes the graph unusable, and says which.
+    fn mission_items(&mut self) -> Result<Vec<super::fence::Admitted>, Error> {
+        let nodes: Vec<([f64; 2], String)> = self
+            .graph
+            .nodes()
+            .iter()
+            .map(|n| (n.enu, n.label.clone()))
+            .collect();
+        nodes
+            .into_iter()
+            .map(|(xy, label)| {
+                let p = self.at(xy);
+                self.guard.admit(&p).map_err(|v| {
+                    Error::Link(format!(
+                        "{label} at {:.1} m altitude is refused by the guard ({v:?})",
+                        self.altitude_m
+                    ))
+                })
+            })
+            .collect()
+    }
+
+    fn hop_towards(&mut self, here: [f64; 2], target: [f64; 2], now_ns: u64) {
+        let (Some(from), Some(to)) = (self.graph.nearest(here), self.graph.nearest(target)) else {
+            return;
+        };
+        let Some(path) = self.graph.path(from, to) else {
+            return;
+        };
+        // The node after the one we are at, or the goal node itself once there.
+        let node = path.get(1).copied().unwrap_or(to);
+        if self.sent_node == Some(node) {
+            return;
+        }
+        let p = self.at(self.graph.nodes()[node].enu);
+        let position = match self.guard.admit(&p) {
+            Ok(position) => position,
+            Err(violation) => {
+                tracing::warn!(?violation, "hop refused by the guard");
+                self.sent_node = Some(node);
+                return;
+            }
+        };
+        let mission_seq = match self.mode {
+            CommandMode::Mission => u16::try_from(node).ok(),
+            CommandMode::Reposition => None,
+        };
+        self.hops_planned += 1;
+        match self.driver.link_mut().go_to(
+            Hop {
+                position,
+                mission_seq,
+            },
+            now_ns,
+        ) {
+            Ok(()) => self.sent_node = Some(node),
+            Err(e) => tracing::debug!("{e}"),
+        }
+    }
+
+    pub fn report(&self) -> FlightLinkReport {
+        let link = self.link();
+        FlightLinkReport {
+            url: self.url.clone(),
+            mode: format!("{:?}", self.mode).to_lowercase(),
+            state: format!("{:?}", link.state()).to_lowercase(),
+            graph_nodes: self.graph.nodes().len(),
+            hops_planned: self.hops_planned,
+            link: link.stats().clone(),
+            guard: self.guard.counts().clone(),
+            inbound: link.inbound_counts().clone(),
+            uploads_failed: self.uploads_failed,
+            hops_failed: self.hops_failed,
+        }
+    }
+}
