@@ -282,6 +282,30 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// `halo sim --mavlink URL` for `seconds` of mission with `config`; its result.json.
+fn sim_with_link(config: &Path, url: &str, seconds: &str, dir: &Path) -> Value {
+    let out_dir = dir.join("out");
+    let out = common::halo(&[
+        "sim",
+        "--config",
+        config.to_str().unwrap(),
+        "--time-limit",
+        seconds,
+        "--no-progress",
+        "--no-record",
+        "--mavlink",
+        url,
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(&std::fs::read_to_string(out_dir.join("result.json")).unwrap()).unwrap()
+}
+
 /// `halo sim --mavlink` against the peer: the simulated mission's hops reach the vehicle,
 /// signed, inside the world's fence, in the configured mode.
 fn sim_drives_the_peer(mode: &str, peer_args: &[&str]) -> (Value, Value) {
@@ -313,29 +337,7 @@ fn sim_drives_the_peer(mode: &str, peer_args: &[&str]) -> (Value, Value) {
     ];
     args.extend_from_slice(peer_args);
     let (peer, port) = spawn_peer(&args);
-    let out_dir = dir.join("out");
-    let url = format!("udpout:127.0.0.1:{port}");
-    let out = common::halo(&[
-        "sim",
-        "--config",
-        config.to_str().unwrap(),
-        "--time-limit",
-        "12",
-        "--no-progress",
-        "--no-record",
-        "--mavlink",
-        &url,
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
-    assert!(
-        matches!(out.status.code(), Some(0 | 3)),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let result: Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("result.json")).unwrap())
-            .unwrap();
+    let result = sim_with_link(&config, &format!("udpout:127.0.0.1:{port}"), "12", &dir);
     let peer = report(peer);
     check_signing(&peer);
     let link = result["link"].clone();
@@ -393,5 +395,77 @@ fn sim_uploads_the_grid_graph_and_switches_mission_items() {
     assert!(
         current.iter().all(|c| c.as_u64().unwrap() < nodes),
         "{peer}"
+    );
+}
+
+/// A flood of garbage datagrams at the link while `halo sim --mavlink` runs: every byte is
+/// counted and refused, nothing reaches the state machine, no hop goes out (no autopilot was
+/// ever heard), and no task of the graph misses a deadline.
+#[test]
+fn a_garbage_flood_is_counted_and_starves_no_task() {
+    if !common::models_present() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("halo-sim-flood-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("link.toml");
+    std::fs::write(
+        &config,
+        "[link]\nmode = \"reposition\"\n[link.signing]\nenabled = false\n",
+    )
+    .unwrap();
+    // A free port for halo to listen on (taken back at once: a race only with other tests
+    // binding ports in the same instant).
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flooder = {
+        let stop = std::sync::Arc::clone(&stop);
+        std::thread::spawn(move || {
+            let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+            let mut state = 0x1234_5678_9abc_def0_u64;
+            let mut datagram = [0u8; 1024];
+            let mut sent = 0u64;
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                for b in datagram.iter_mut() {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    *b = state as u8;
+                }
+                if socket.send_to(&datagram, ("127.0.0.1", port)).is_ok() {
+                    sent += 1;
+                }
+            }
+            sent
+        })
+    };
+    let result = sim_with_link(&config, &format!("udpin:127.0.0.1:{port}"), "8", &dir);
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let sent = flooder.join().unwrap();
+    let link = &result["link"];
+    let inbound = &link["inbound"];
+    let bytes = inbound["bytes"].as_u64().unwrap();
+    assert!(bytes >= 100 * 1024, "{sent} datagrams sent, {inbound}");
+    assert_eq!(inbound["garbage_bytes"], bytes, "{inbound}");
+    assert_eq!(inbound["frames"], 0, "{inbound}");
+    assert_eq!(link["link"]["hops_sent"], 0, "{link}");
+    assert_eq!(link["state"], "connecting", "{link}");
+    for task in result["deadlines"]["tasks"].as_array().unwrap() {
+        assert_eq!(task["deadline_misses"], 0, "{task}");
+        assert_eq!(task["skipped_releases"], 0, "{task}");
+    }
+    let link_task = result["deadlines"]["tasks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["name"] == "link")
+        .unwrap();
+    assert!(
+        link_task["completions"].as_u64().unwrap() >= 70,
+        "{link_task}"
     );
 }
