@@ -450,8 +450,12 @@ fn a_garbage_flood_is_counted_and_starves_no_task() {
     let inbound = &link["inbound"];
     let bytes = inbound["bytes"].as_u64().unwrap();
     assert!(bytes >= 100 * 1024, "{sent} datagrams sent, {inbound}");
-    assert_eq!(inbound["garbage_bytes"], bytes, "{inbound}");
+    // Noise now and then passes a CRC as a MAVLink 1 frame or one with unknown flags: those
+    // are refused as frames, not counted as garbage bytes. None gets through.
+    let garbage = inbound["garbage_bytes"].as_u64().unwrap();
+    assert!(garbage as f64 >= 0.99 * bytes as f64, "{inbound}");
     assert_eq!(inbound["frames"], 0, "{inbound}");
+    assert!(inbound["crc_failures"].as_u64().unwrap() > 0, "{inbound}");
     assert_eq!(link["link"]["hops_sent"], 0, "{link}");
     assert_eq!(link["state"], "connecting", "{link}");
     for task in result["deadlines"]["tasks"].as_array().unwrap() {
