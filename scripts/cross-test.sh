@@ -46,6 +46,12 @@ skip=(
     # Fifteen short missions through the CLI (table2, resume, two shards, merge): ~25 s
     # native, tens of minutes under qemu; the experiment's pieces have unit tests that run.
     --skip a_small_table2_writes_its_tables_and_plots_resumes_and_merges
+    # `halo sim --mavlink` against the pymavlink vehicle: the mission is paced to the wall
+    # clock, and emulated it runs slower than real time, so the link task gets too few
+    # steps in the mission's 12 s for the 100-item upload or several hops. The link's
+    # exchange with the same peer runs under qemu in the other mavlink_peer tests.
+    --skip sim_sends_its_hops_as_repositions
+    --skip sim_uploads_the_grid_graph_and_switches_mission_items
 )
 
 start=$(date +%s)

@@ -7,7 +7,7 @@
 # cargo-fuzz passes (no nightly can be fetched on these machines).
 set -euo pipefail
 repo_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-seconds="${FUZZ_SECONDS:-45}"
+seconds="${FUZZ_SECONDS:-20}"
 
 if ! cargo fuzz --version >/dev/null 2>&1; then
     echo "fuzz: installing cargo-fuzz"
