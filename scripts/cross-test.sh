@@ -52,6 +52,11 @@ skip=(
     # exchange with the same peer runs under qemu in the other mavlink_peer tests.
     --skip sim_sends_its_hops_as_repositions
     --skip sim_uploads_the_grid_graph_and_switches_mission_items
+    # `halo recon` over 310 m of forest (156 rendered 640x480 frames, F3DR noise per pixel,
+    # ICP per submap): ~40 s native each, an hour under qemu. The geometry's unit tests
+    # (batching, scale, ICP, pose graph, reconstructor, simulated F3DR) run under qemu.
+    --skip with_gps_the_map_is_metric_and_within_two_metres_chamfer
+    --skip without_gps_the_pose_graph_with_icp_beats_the_naive_chain
 )
 
 start=$(date +%s)

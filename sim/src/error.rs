@@ -22,6 +22,9 @@ pub enum SimError {
     /// A configuration value the simulator cannot work with.
     #[error("sim config: {0}")]
     Config(String),
+    /// The reconstruction experiment cannot go on (nothing reconstructed, alignment failed).
+    #[error("recon: {0}")]
+    Recon(String),
     /// Buffers or images whose sizes do not match.
     #[error("size mismatch: {0}")]
     Size(String),
@@ -49,7 +52,7 @@ pub enum SimError {
     /// The task graph could not be built.
     #[error(transparent)]
     Runtime(#[from] halo_runtime::RuntimeError),
-    /// A model of `halo-tasks` (the text encoder) failed.
+    /// A part of `halo-tasks` (a model, the geometry pipeline) failed.
     #[error(transparent)]
     Tasks(#[from] halo_tasks::Error),
 }

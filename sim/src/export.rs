@@ -48,6 +48,18 @@ struct WorldRecord {
 }
 
 /// Writes `<kind>_seed<seed>.png` and `<kind>_seed<seed>.json` into `dir` (created if needed).
+/// `value` as pretty JSON at `path`, errors naming the file.
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), SimError> {
+    let text = serde_json::to_string_pretty(value).map_err(|source| SimError::Json {
+        path: path.to_owned(),
+        source,
+    })?;
+    std::fs::write(path, text).map_err(|source| SimError::Io {
+        path: path.to_owned(),
+        source,
+    })
+}
+
 pub fn write_world(world: &World, dir: &Path) -> Result<WorldFiles, SimError> {
     std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
         path: dir.to_owned(),

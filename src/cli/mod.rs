@@ -4,6 +4,7 @@ mod config_cmd;
 mod experiment_cmd;
 pub mod logging;
 mod missions;
+mod recon_cmd;
 mod runtime_cmd;
 mod sim_cmd;
 
@@ -37,6 +38,9 @@ pub enum Command {
     /// Run a simulated mission (default: PolyCity, seed 0, "find a blue car"), or write a
     /// world with `halo sim world`.
     Sim(Box<sim_cmd::SimArgs>),
+    /// The reconstruction experiment (the paper's Table I): fly a survey, reconstruct it
+    /// with F3DR submaps in a GPS-scaled pose graph, score it against the truth.
+    Recon(Box<recon_cmd::ReconArgs>),
     /// The paper's experiments over every planner (`halo experiment table2`).
     #[command(subcommand)]
     Experiment(experiment_cmd::ExperimentCommand),
@@ -67,7 +71,7 @@ pub enum RuntimeCommand {
 impl Command {
     /// Runs many missions (their own log lines are noise unless asked for).
     pub fn is_batch(&self) -> bool {
-        matches!(self, Command::Experiment(_))
+        matches!(self, Command::Experiment(_) | Command::Recon(_))
     }
 }
 
@@ -80,6 +84,7 @@ pub fn run(command: Command) -> anyhow::Result<ExitCode> {
         }) => config_cmd::check(&files, layered, !no_print),
         Command::Runtime(RuntimeCommand::Demo(args)) => runtime_cmd::demo(&args),
         Command::Sim(args) => sim_cmd::run(&args),
+        Command::Recon(args) => recon_cmd::run(&args),
         Command::Experiment(command) => experiment_cmd::run(&command),
     }
 }

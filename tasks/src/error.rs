@@ -21,6 +21,9 @@ pub enum Error {
     /// The flight link's plan, fence or waypoint graph cannot be used.
     #[error("flight link: {0}")]
     Link(String),
+    /// Reconstruction input or solver trouble (empty clouds, NaN points, a failed solve).
+    #[error("geometry: {0}")]
+    Geometry(String),
     #[error(transparent)]
     Wire(#[from] halo_wire::WireError),
     #[error("flight recorder {path}: {reason}")]

@@ -9,6 +9,7 @@
 
 pub mod config;
 mod error;
+pub mod geometry;
 pub mod link;
 pub mod mapping;
 pub mod mission;

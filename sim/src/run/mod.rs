@@ -253,12 +253,7 @@ pub fn run_mission(
     };
     if let Some(dir) = &options.out_dir {
         write_png(&render_snapshot(&s), &dir.join("final_map.png"))?;
-        let path = dir.join("result.json");
-        let text = serde_json::to_string_pretty(&result).map_err(|source| SimError::Json {
-            path: path.clone(),
-            source,
-        })?;
-        std::fs::write(&path, text).map_err(|source| SimError::Io { path, source })?;
+        crate::export::write_json(&dir.join("result.json"), &result)?;
     }
     Ok(result)
 }

@@ -6,6 +6,7 @@
 
 mod camera;
 mod check;
+mod geometry;
 mod layers;
 mod link;
 mod mapping;
@@ -15,6 +16,7 @@ mod planner;
 mod recorder;
 mod runtime;
 mod sim;
+mod sim_f3dr;
 
 use std::path::Path;
 
@@ -22,6 +24,7 @@ use serde::{Deserialize, Serialize};
 
 pub use camera::CameraConfig;
 pub use check::{Checker, Validate};
+pub use geometry::{GeometryConfig, IcpConfig, PoseGraphConfig};
 pub use link::{CommandMode, FailsafeAction, LinkConfig, SigningConfig};
 pub use mapping::{FeatureStorage, FrontierConfig, GeometrySource, KernelBackend, MappingConfig};
 pub use mission::{MissionConfig, TaskConfig, TerminationKind};
@@ -30,6 +33,7 @@ pub use planner::{PLANNERS, PlannerConfig};
 pub use recorder::RecorderConfig;
 pub use runtime::{DemoConfig, DemoTask, RuntimeSection, SystemQueues, SystemTasks};
 pub use sim::{GpsNoiseConfig, ImuNoiseConfig, SimConfig, SimImageEncoderConfig, WORLDS};
+pub use sim_f3dr::SimF3drConfig;
 
 use crate::ConfigError;
 
@@ -42,6 +46,7 @@ pub struct HaloConfig {
     pub vehicle: VehicleConfig,
     pub perception: PerceptionConfig,
     pub mapping: MappingConfig,
+    pub geometry: GeometryConfig,
     pub planner: PlannerConfig,
     pub mission: MissionConfig,
     pub sim: SimConfig,
@@ -59,6 +64,7 @@ impl Validate for HaloConfig {
         check.section("vehicle", &self.vehicle);
         check.section("perception", &self.perception);
         check.section("mapping", &self.mapping);
+        check.section("geometry", &self.geometry);
         check.section("planner", &self.planner);
         check.section("mission", &self.mission);
         check.section("sim", &self.sim);

@@ -1,6 +1,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::check::{Checker, Validate};
+use super::sim_f3dr::SimF3drConfig;
 
 /// The simulator: which world, its seed, and how the sensors err.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -17,6 +18,7 @@ pub struct SimConfig {
     pub gps: GpsNoiseConfig,
     pub imu: ImuNoiseConfig,
     pub image_encoder: SimImageEncoderConfig,
+    pub f3dr: SimF3drConfig,
 }
 
 impl Default for SimConfig {
@@ -30,6 +32,7 @@ impl Default for SimConfig {
             gps: GpsNoiseConfig::default(),
             imu: ImuNoiseConfig::default(),
             image_encoder: SimImageEncoderConfig::default(),
+            f3dr: SimF3drConfig::default(),
         }
     }
 }
@@ -64,6 +67,7 @@ impl Validate for SimConfig {
         check.section("gps", &self.gps);
         check.section("imu", &self.imu);
         check.section("image_encoder", &self.image_encoder);
+        check.section("f3dr", &self.f3dr);
     }
 }
 

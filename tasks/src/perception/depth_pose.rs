@@ -1,5 +1,6 @@
-//! The 3-D reconstruction network (F3DR, e.g. VGGT): shape of the trait only; backends come
-//! with the geometry issue.
+//! The 3-D reconstruction network (F3DR, e.g. VGGT): the trait and what it predicts.
+//! Backends: the simulator's (`halo_sim::f3dr`, true geometry through a model of the
+//! network's errors) and tract's (an ONNX export).
 
 use super::RgbImage;
 use crate::Error;
@@ -29,12 +30,20 @@ pub struct FrameReconstruction {
     pub first_from_camera: [[f32; 4]; 4],
 }
 
+/// One frame of a batch: the image and when it was taken. Backends that see the world
+/// another way (the simulator's renders it) find the frame by its stamp.
+#[derive(Debug, Clone, Copy)]
+pub struct BatchImage<'a> {
+    pub image: RgbImage<'a>,
+    pub stamp_ns: u64,
+}
+
 /// A batch of images to per-frame depth, confidence, intrinsics and relative pose.
 pub trait DepthPoseModel: Send {
     /// Fills `out` with one reconstruction per image, in order, reusing its buffers.
     fn reconstruct(
         &mut self,
-        images: &[RgbImage<'_>],
+        images: &[BatchImage<'_>],
         out: &mut Vec<FrameReconstruction>,
     ) -> Result<(), Error>;
 }

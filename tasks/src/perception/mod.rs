@@ -6,7 +6,6 @@
 //!   [`TractImageEncoder`] runs a dense-feature ONNX model.
 //! - [`DepthPoseModel`]: the 3-D reconstruction network (F3DR): a batch of images to per-frame
 //!   depth, confidence, intrinsics and pose relative to the batch's first frame, up to scale.
-//!   Only the trait and its outputs exist so far.
 
 mod cache;
 mod depth_pose;
@@ -18,7 +17,7 @@ mod text;
 mod tract_image;
 
 pub use cache::EmbeddingCache;
-pub use depth_pose::{DepthPoseModel, FrameReconstruction, PinholeIntrinsics};
+pub use depth_pose::{BatchImage, DepthPoseModel, FrameReconstruction, PinholeIntrinsics};
 pub use image::{ImageEncoder, PatchFeatures, RgbImage};
 pub use minilm::MiniLmEncoder;
 pub use model_file::{FETCH_HINT, check_model_file, sha256_file};

@@ -1,0 +1,515 @@
+//! SE(3) pose graph over VGGT submaps, solved with Levenberg-Marquardt (factrs).
+//!
+//! Node pose = `world_from_submap`: the submap frame is the first camera of its
+//! batch (x right, y down, z forward), the world frame is ENU in metres after
+//! GPS scaling. Factors follow HALO's defaults:
+//! - anchor prior on the first node (fixes the gauge; sigma 1e-6),
+//! - F3DR and colored-ICP relative poses between consecutive submaps (two
+//!   parallel between factors, so the two front-ends vote independently),
+//! - loop-closure between factors,
+//! - GPS position priors on translation only (GPS says nothing about the
+//!   camera's orientation), with a Huber loss so surviving outliers pull
+//!   linearly instead of quadratically.
+//!
+//! factrs types stay private to this file: the public API speaks nalgebra so
+//! the rest of HALO does not depend on the solver crate.
+
+use std::cell::{Cell, RefCell};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::rc::Rc;
+
+use factrs::containers::Values;
+use factrs::optimizers::{
+    BaseOptParams, LevenMarquardt, LevenParams, OptError, OptObserver, Optimizer,
+};
+use nalgebra::{Isometry3, Matrix3, Vector3};
+
+use super::factrs_glue::{FactorSpec, X, build_graph, build_values, isometry_from_se3};
+use super::gps_gate::{GpsDecision, GpsFix, GpsGate};
+use crate::Error;
+
+type Result<T> = std::result::Result<T, Error>;
+
+/// Index of a submap node, in insertion order (node 0 is the anchored one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct NodeId(pub u32);
+
+impl std::fmt::Display for NodeId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+
+/// Which front-end produced a relative pose; selects the default sigma.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BetweenKind {
+    /// Relative pose from the learned reconstruction (VGGT / F3DR) overlap.
+    F3dr,
+    /// Relative pose from colored ICP between consecutive submaps.
+    Icp,
+    /// Loop closure between non-consecutive submaps.
+    LoopClosure,
+}
+
+/// Sigmas of a 6-dof relative pose, in factrs's tangent order:
+/// `[rx, ry, rz]` in radians (rotation vector) then `[tx, ty, tz]` in metres.
+pub type Sigmas6 = [f64; 6];
+
+/// Tuning of the graph; `Default` is HALO's configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoseGraphParams {
+    /// Prior sigma (all 6 dims) pinning the first node at its initial pose.
+    pub anchor_sigma: f64,
+    /// Sigmas of F3DR between factors.
+    pub f3dr_sigma: Sigmas6,
+    /// Sigmas of colored-ICP between factors.
+    pub icp_sigma: Sigmas6,
+    /// Sigmas of loop-closure between factors.
+    pub loop_sigma: Sigmas6,
+    /// Default isotropic GPS position sigma, metres.
+    pub gps_sigma_m: f64,
+    /// Huber threshold on the whitened GPS residual norm, in sigmas.
+    pub gps_huber_k: f64,
+    /// LM iteration cap per `optimize` call.
+    pub max_iterations: usize,
+    /// Stop when the cost decreases by less than this fraction.
+    pub relative_tolerance: f64,
+    /// Stop when the cost decreases by less than this amount.
+    pub absolute_tolerance: f64,
+}
+
+impl Default for PoseGraphParams {
+    fn default() -> Self {
+        Self {
+            anchor_sigma: 1e-6,
+            f3dr_sigma: [0.1; 6],
+            icp_sigma: [0.1; 6],
+            loop_sigma: [0.1; 6],
+            gps_sigma_m: 3.0,
+            gps_huber_k: 1.345,
+            max_iterations: 100,
+            relative_tolerance: 1e-6,
+            absolute_tolerance: 1e-6,
+        }
+    }
+}
+
+impl PoseGraphParams {
+    fn validate(&self) -> Result<()> {
+        check_sigma("anchor_sigma", self.anchor_sigma)?;
+        check_sigmas("f3dr_sigma", &self.f3dr_sigma)?;
+        check_sigmas("icp_sigma", &self.icp_sigma)?;
+        check_sigmas("loop_sigma", &self.loop_sigma)?;
+        check_sigma("gps_sigma_m", self.gps_sigma_m)?;
+        // Infinite k is allowed: it turns Huber into plain least squares.
+        if self.gps_huber_k.is_nan() || self.gps_huber_k <= 0.0 {
+            return Err(geo(format!(
+                "gps_huber_k must be > 0, got {}",
+                self.gps_huber_k
+            )));
+        }
+        if self.max_iterations == 0 {
+            return Err(geo("max_iterations must be > 0".into()));
+        }
+        for (name, v) in [
+            ("relative_tolerance", self.relative_tolerance),
+            ("absolute_tolerance", self.absolute_tolerance),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(geo(format!("{name} must be finite and >= 0, got {v}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Why LM stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Termination {
+    /// Nothing to optimise (empty graph or zero cost).
+    NothingToDo,
+    /// The cost decrease fell below a tolerance.
+    Converged,
+    /// The iteration cap was hit; estimates hold the last iterate.
+    MaxIterations,
+    /// LM could not find a cost-decreasing step even with maximum damping;
+    /// usually means it already sits in a minimum. Estimates hold the last
+    /// accepted iterate.
+    Stalled,
+}
+
+/// Outcome of one `optimize` call.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolveReport {
+    /// Accepted LM steps.
+    pub iterations: usize,
+    /// Total (robust) cost before the solve, factrs convention `sum rho(|r|^2)`.
+    pub initial_cost: f64,
+    /// Total cost after the solve.
+    pub final_cost: f64,
+    /// Nodes in the graph.
+    pub nodes: usize,
+    /// Factors in the graph (anchor + betweens + GPS).
+    pub factors: usize,
+    /// Why the solver stopped.
+    pub termination: Termination,
+}
+
+/// The pose graph: owns the factors and the current estimates.
+#[derive(Clone)]
+pub struct PoseGraph {
+    params: PoseGraphParams,
+    factors: Vec<FactorSpec>,
+    /// Current estimate per node, indexed by `NodeId`.
+    world_from_submap: Vec<Isometry3<f64>>,
+    nodes: u32,
+    /// Between-factor endpoints, kept to check connectivity before solving.
+    edges: Vec<(u32, u32)>,
+    gps_priors: usize,
+}
+
+impl std::fmt::Debug for PoseGraph {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PoseGraph")
+            .field("params", &self.params)
+            .field("nodes", &self.nodes)
+            .field("factors", &self.factors.len())
+            .field("between_factors", &self.edges.len())
+            .field("gps_priors", &self.gps_priors)
+            .finish()
+    }
+}
+
+impl PoseGraph {
+    /// Empty graph; fails if a sigma or tolerance is invalid.
+    pub fn new(params: PoseGraphParams) -> Result<Self> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            factors: Vec::new(),
+            world_from_submap: Vec::new(),
+            nodes: 0,
+            edges: Vec::new(),
+            gps_priors: 0,
+        })
+    }
+
+    /// The parameters the graph was built with.
+    pub fn params(&self) -> &PoseGraphParams {
+        &self.params
+    }
+
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.nodes as usize
+    }
+
+    /// True when no node was added yet.
+    pub fn is_empty(&self) -> bool {
+        self.nodes == 0
+    }
+
+    /// Number of factors (anchor, betweens, GPS priors).
+    pub fn factor_count(&self) -> usize {
+        self.factors.len()
+    }
+
+    /// Number of GPS priors added.
+    pub fn gps_prior_count(&self) -> usize {
+        self.gps_priors
+    }
+
+    /// Adds a submap node with its initial `world_from_submap` guess (e.g. the
+    /// previous optimised pose chained with the F3DR relative pose). The first
+    /// node also gets the anchor prior at this pose, which fixes the gauge.
+    pub fn add_node(&mut self, world_from_submap_initial: Isometry3<f64>) -> Result<NodeId> {
+        check_isometry(&world_from_submap_initial).map_err(|why| {
+            geo(format!(
+                "non-finite initial pose for node {}: {why}",
+                self.nodes
+            ))
+        })?;
+        if self.nodes == u32::MAX {
+            return Err(geo("pose graph is full (u32::MAX nodes)".into()));
+        }
+        let id = self.nodes;
+        if id == 0 {
+            self.factors.push(FactorSpec::Anchor {
+                world_from_submap: world_from_submap_initial,
+            });
+        }
+        self.world_from_submap.push(world_from_submap_initial);
+        self.nodes += 1;
+        Ok(NodeId(id))
+    }
+
+    /// Adds a relative-pose factor `a_from_b` (pose of `b` in `a`'s frame) with
+    /// the default sigmas of `kind`.
+    pub fn add_between(
+        &mut self,
+        a: NodeId,
+        b: NodeId,
+        a_from_b: Isometry3<f64>,
+        kind: BetweenKind,
+    ) -> Result<()> {
+        let sigmas = match kind {
+            BetweenKind::F3dr => self.params.f3dr_sigma,
+            BetweenKind::Icp => self.params.icp_sigma,
+            BetweenKind::LoopClosure => self.params.loop_sigma,
+        };
+        self.add_between_with_sigmas(a, b, a_from_b, sigmas)
+    }
+
+    /// Like [`add_between`](Self::add_between) with explicit sigmas, e.g. a
+    /// loop closure weighted by its ICP fitness.
+    pub fn add_between_with_sigmas(
+        &mut self,
+        a: NodeId,
+        b: NodeId,
+        a_from_b: Isometry3<f64>,
+        sigmas: Sigmas6,
+    ) -> Result<()> {
+        self.check_node(a)?;
+        self.check_node(b)?;
+        if a == b {
+            return Err(geo(format!("between factor from node {a} to itself")));
+        }
+        check_isometry(&a_from_b).map_err(|why| {
+            geo(format!(
+                "non-finite measurement on factor between {a} and {b}: {why}"
+            ))
+        })?;
+        check_sigmas(&format!("sigma of factor between {a} and {b}"), &sigmas)?;
+        self.factors.push(FactorSpec::Between {
+            a: a.0,
+            b: b.0,
+            a_from_b,
+            sigmas,
+        });
+        self.edges.push((a.0, b.0));
+        Ok(())
+    }
+
+    /// Adds a GPS position prior with the default sigma (translation only).
+    pub fn add_gps_prior(&mut self, node: NodeId, position_in_world: Vector3<f64>) -> Result<()> {
+        self.add_gps_prior_with_sigma(node, position_in_world, self.params.gps_sigma_m)
+    }
+
+    /// Adds a GPS position prior with its own isotropic sigma in metres (e.g.
+    /// from the receiver's HDOP).
+    pub fn add_gps_prior_with_sigma(
+        &mut self,
+        node: NodeId,
+        position_in_world: Vector3<f64>,
+        sigma_m: f64,
+    ) -> Result<()> {
+        self.check_node(node)?;
+        if !position_in_world.iter().all(|v| v.is_finite()) {
+            return Err(geo(format!(
+                "non-finite GPS position on node {node}: {position_in_world:?}"
+            )));
+        }
+        check_sigma(&format!("GPS sigma on node {node}"), sigma_m)?;
+        self.factors.push(FactorSpec::Gps {
+            node: node.0,
+            position_in_world,
+            sigma_m,
+        });
+        self.gps_priors += 1;
+        Ok(())
+    }
+
+    /// Gates a GPS fix against the node's current estimate and adds the prior
+    /// only when the gate accepts it. `estimate_position_cov` is the 3x3
+    /// covariance of the current position estimate (world frame, m^2). A
+    /// dropout (`None`) or a rejected fix adds nothing.
+    pub fn add_gps_prior_gated(
+        &mut self,
+        gate: &mut GpsGate,
+        node: NodeId,
+        fix: Option<GpsFix>,
+        estimate_position_cov: &Matrix3<f64>,
+    ) -> Result<GpsDecision> {
+        let predicted = self.world_from_submap(node)?.translation.vector;
+        let decision = gate.check(&predicted, estimate_position_cov, fix.as_ref())?;
+        if let (GpsDecision::Accepted { .. }, Some(fix)) = (&decision, fix) {
+            self.add_gps_prior_with_sigma(node, fix.position_in_world, fix.sigma_m)?;
+        }
+        Ok(decision)
+    }
+
+    /// Current estimate of `world_from_submap` for `node`.
+    pub fn world_from_submap(&self, node: NodeId) -> Result<Isometry3<f64>> {
+        self.check_node(node)?;
+        self.world_from_submap
+            .get(node.0 as usize)
+            .copied()
+            .ok_or_else(|| geo(format!("no estimate stored for node {node}")))
+    }
+
+    /// Runs LM over the whole graph starting from the current estimates and
+    /// stores the result. An empty graph is a no-op (`Termination::NothingToDo`).
+    /// On `Err` the estimates are left unchanged.
+    pub fn optimize(&mut self) -> Result<SolveReport> {
+        let mut report = SolveReport {
+            iterations: 0,
+            initial_cost: 0.0,
+            final_cost: 0.0,
+            nodes: self.len(),
+            factors: self.factors.len(),
+            termination: Termination::NothingToDo,
+        };
+        if self.nodes == 0 {
+            return Ok(report);
+        }
+        // A component without a path to the anchor has free rotation (GPS
+        // is translation-only), i.e. a singular system: refuse it up front
+        // instead of letting the Cholesky factorisation fail.
+        self.check_connected()?;
+        let graph = build_graph(&self.factors, &self.params);
+        let start = build_values(&self.world_from_submap);
+        report.initial_cost = graph.error(&start);
+        if !report.initial_cost.is_finite() {
+            return Err(geo(format!(
+                "solver failed: initial cost is {}",
+                report.initial_cost
+            )));
+        }
+
+        let lm_params = LevenParams {
+            base: BaseOptParams {
+                max_iterations: self.params.max_iterations,
+                error_tol_relative: self.params.relative_tolerance,
+                error_tol_absolute: self.params.absolute_tolerance,
+                error_tol: 0.0,
+            },
+            ..LevenParams::default()
+        };
+        let mut lm = LevenMarquardt::new(lm_params, graph);
+        // factrs reports neither the iteration count nor the last iterate on
+        // `FailedToStep`, so an observer records both.
+        let tracker = StepTracker::default();
+        lm.add_observer(tracker.clone());
+        // factrs panics (expect) if Cholesky fails; turn that into an Err so
+        // bad geometry cannot take the mapping process down.
+        let outcome = catch_unwind(AssertUnwindSafe(|| lm.optimize(start.clone())));
+
+        let (values, termination) = match outcome {
+            Ok(Ok(values)) => (values, Termination::Converged),
+            Ok(Err(OptError::MaxIterations(values))) => (values, Termination::MaxIterations),
+            Ok(Err(OptError::FailedToStep)) => match tracker.last.take() {
+                Some(values) => (values, Termination::Stalled),
+                None => (start, Termination::Stalled),
+            },
+            Ok(Err(OptError::InvalidSystem)) => {
+                return Err(geo("solver failed: invalid linear system".into()));
+            }
+            Err(panic) => {
+                let why = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "unknown panic".into());
+                return Err(geo(format!("solver failed: {why}")));
+            }
+        };
+        let final_cost = lm.graph().error(&values);
+        if !final_cost.is_finite() {
+            return Err(geo(format!("solver failed: final cost is {final_cost}")));
+        }
+        let estimates = (0..self.nodes)
+            .map(|i| {
+                values
+                    .get(X(i))
+                    .map(isometry_from_se3)
+                    .filter(|pose| check_isometry(pose).is_ok())
+                    .ok_or_else(|| geo(format!("solver failed: no finite estimate for node {i}")))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        self.world_from_submap = estimates;
+        report.iterations = tracker.steps.get();
+        report.final_cost = final_cost;
+        report.termination = if report.initial_cost == 0.0 {
+            Termination::NothingToDo
+        } else {
+            termination
+        };
+        Ok(report)
+    }
+
+    fn check_node(&self, node: NodeId) -> Result<()> {
+        if node.0 < self.nodes {
+            Ok(())
+        } else {
+            Err(geo(format!(
+                "unknown node id {node} (graph has {} nodes)",
+                self.nodes
+            )))
+        }
+    }
+
+    fn check_connected(&self) -> Result<()> {
+        let mut parent: Vec<u32> = (0..self.nodes).collect();
+        fn root(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                let grand = parent[parent[i as usize] as usize];
+                parent[i as usize] = grand;
+                i = grand;
+            }
+            i
+        }
+        for &(a, b) in &self.edges {
+            let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+            parent[ra.max(rb) as usize] = ra.min(rb);
+        }
+        match (1..self.nodes).find(|&i| root(&mut parent, i) != root(&mut parent, 0)) {
+            Some(i) => Err(geo(format!(
+                "node {i} is not connected to the anchored node 0 by between factors"
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Counts accepted LM steps and keeps the latest iterate.
+#[derive(Clone, Default)]
+struct StepTracker {
+    steps: Rc<Cell<usize>>,
+    last: Rc<RefCell<Option<Values>>>,
+}
+
+impl OptObserver for StepTracker {
+    fn on_step(&self, values: &Values, _time: i64) {
+        self.steps.set(self.steps.get() + 1);
+        *self.last.borrow_mut() = Some(values.clone());
+    }
+}
+
+fn check_isometry(iso: &Isometry3<f64>) -> std::result::Result<(), String> {
+    let q = iso.rotation.quaternion();
+    if !iso.translation.vector.iter().all(|v| v.is_finite()) {
+        return Err(format!("translation {:?}", iso.translation.vector));
+    }
+    if !q.coords.iter().all(|v| v.is_finite()) {
+        return Err(format!("rotation {:?}", q.coords));
+    }
+    Ok(())
+}
+
+fn check_sigma(what: &str, sigma: f64) -> Result<()> {
+    if sigma.is_finite() && sigma > 0.0 {
+        Ok(())
+    } else {
+        Err(geo(format!(
+            "{what}: sigma must be > 0 and finite, got {sigma}"
+        )))
+    }
+}
+
+fn check_sigmas(what: &str, sigmas: &[f64]) -> Result<()> {
+    sigmas.iter().try_for_each(|&s| check_sigma(what, s))
+}
+
+fn geo(reason: String) -> Error {
+    Error::Geometry(reason)
+}

@@ -1,0 +1,45 @@
+//! Counts of what the reconstructor did, for the run report.
+
+use serde::Serialize;
+
+use super::scale::ScaleSource;
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct GeometryReport {
+    pub frames: u64,
+    pub batches: u64,
+    pub submaps: u64,
+    pub scale_from_gps: u64,
+    pub scale_from_overlap_and_gps: u64,
+    pub scale_from_overlap: u64,
+    pub scale_nominal: u64,
+    pub last_scale: f64,
+    pub icp_attempted: u64,
+    pub icp_kept: u64,
+    pub icp_rejected_fitness: u64,
+    pub icp_rejected_rmse: u64,
+    pub icp_rejected_degenerate: u64,
+    pub icp_failed: u64,
+    pub gps_accepted: u64,
+    pub gps_rejected_outliers: u64,
+    pub gps_dropouts: u64,
+    pub solves: u64,
+    pub solver_iterations: u64,
+}
+
+impl GeometryReport {
+    pub(super) fn count_scale(&mut self, source: ScaleSource, scale: f64) {
+        self.last_scale = scale;
+        match source {
+            ScaleSource::Gps => self.scale_from_gps += 1,
+            ScaleSource::OverlapAndGps => self.scale_from_overlap_and_gps += 1,
+            ScaleSource::Overlap => self.scale_from_overlap += 1,
+            ScaleSource::Nominal => self.scale_nominal += 1,
+        }
+    }
+
+    pub(super) fn count_solve(&mut self, iterations: u64) {
+        self.solves += 1;
+        self.solver_iterations += iterations;
+    }
+}

@@ -1,0 +1,97 @@
+//! `halo recon` end to end: a survey over the forest flown with the simulated F3DR (unknown
+//! per-batch scale, pose and depth noise), mapped by the whole learned-geometry pipeline and
+//! scored against the truth. With GPS the map must be metric (no scale left for the
+//! alignment to fix) and within the Chamfer target; without GPS the pose graph with ICP
+//! factors must beat the naive chain of per-batch alignments.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::halo;
+use serde_json::Value;
+
+fn scratch_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("halo-recon-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// Six tenths of the forest survey: its first line, the turn and part of the second (a
+/// straight line alone leaves the alignment's roll free).
+fn recon(dir: &Path, flags: &[&str]) -> Value {
+    let mut args = vec!["recon", "--world", "forest", "--fraction", "0.6", "--out"];
+    args.push(dir.to_str().unwrap());
+    args.extend_from_slice(flags);
+    let out = halo(&args);
+    assert!(
+        out.status.success(),
+        "halo {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.join("recon.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn vertex_count(ply: &Path) -> u64 {
+    let bytes = std::fs::read(ply).unwrap();
+    let header = String::from_utf8_lossy(&bytes[..bytes.len().min(400)]).into_owned();
+    let line = header
+        .lines()
+        .find(|l| l.starts_with("element vertex"))
+        .unwrap();
+    line.rsplit(' ').next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn with_gps_the_map_is_metric_and_within_two_metres_chamfer() {
+    let dir = scratch_dir("gps");
+    let r = recon(&dir, &[]);
+    let s = &r["scores"];
+    let chamfer = s["chamfer_m"].as_f64().unwrap();
+    let scale = s["alignment_scale"].as_f64().unwrap();
+    let ate_unaligned = s["ate_unaligned_m"].as_f64().unwrap();
+    assert!(chamfer <= 2.0, "Chamfer {chamfer} m: {s}");
+    assert!(
+        (scale - 1.0).abs() <= 0.02,
+        "GPS left a scale of {scale} to fix"
+    );
+    assert!(
+        ate_unaligned <= 4.0,
+        "camera centres {ate_unaligned} m off before alignment"
+    );
+    let g = &r["geometry"];
+    assert!(g["submaps"].as_u64().unwrap() >= 40, "{g}");
+    assert!(g["icp_kept"].as_u64().unwrap() > 0, "{g}");
+    assert!(g["gps_accepted"].as_u64().unwrap() > 0, "{g}");
+    assert_eq!(
+        vertex_count(&dir.join("reconstruction.ply")),
+        s["points"].as_u64().unwrap()
+    );
+    assert_eq!(
+        vertex_count(&dir.join("truth.ply")),
+        s["truth_points"].as_u64().unwrap()
+    );
+    let png = std::fs::read(dir.join("topdown.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn without_gps_the_pose_graph_with_icp_beats_the_naive_chain() {
+    let (graph_dir, chain_dir) = (scratch_dir("nogps"), scratch_dir("naive"));
+    let graph = recon(&graph_dir, &["--no-gps"]);
+    let chain = recon(&chain_dir, &["--no-gps", "--no-icp", "--naive-chain"]);
+    let chamfer = |r: &Value| r["scores"]["chamfer_m"].as_f64().unwrap();
+    assert!(
+        chamfer(&graph) < chamfer(&chain),
+        "no GPS: graph {} m, naive chain {} m",
+        chamfer(&graph),
+        chamfer(&chain)
+    );
+    assert_eq!(graph["geometry"]["gps_accepted"].as_u64(), Some(0));
+    assert!(graph["geometry"]["icp_kept"].as_u64().unwrap() > 0);
+    let _ = std::fs::remove_dir_all(&graph_dir);
+    let _ = std::fs::remove_dir_all(&chain_dir);
+}
