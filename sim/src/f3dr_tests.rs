@@ -99,7 +99,20 @@ fn batches_get_different_scales_and_the_same_batch_the_same_noise() {
     let a = run(&mut model, &[frame(1, 0.0), frame(2, 2.0)]);
     let b = run(&mut model, &[frame(5, 0.0), frame(6, 2.0)]);
     let again = run(&mut model, &[frame(1, 0.0), frame(2, 2.0)]);
-    assert_eq!(a, again);
+    // Bit for bit (NaN depths included, which `==` would call unequal).
+    let bits = |r: &[FrameReconstruction]| -> Vec<Vec<u32>> {
+        r.iter()
+            .map(|f| {
+                f.depth
+                    .iter()
+                    .chain(&f.confidence)
+                    .map(|v| v.to_bits())
+                    .collect()
+            })
+            .collect()
+    };
+    assert_eq!(bits(&a), bits(&again));
+    assert_eq!(a[1].first_from_camera, again[1].first_from_camera);
     let (ua, ub) = (translation(&a[1]).length(), translation(&b[1]).length());
     assert!((ua / ub - 1.0).abs() > 0.01, "{ua} {ub}");
 }

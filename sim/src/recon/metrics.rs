@@ -220,7 +220,7 @@ mod tests {
         let got = umeyama(&from, &to).expect("aligned");
         assert!((got.scale - 3.5).abs() < 1e-9);
         assert!((got.translation - truth.translation).norm() < 1e-9);
-        assert!(got.rotation.angle_to(&rotation) < 1e-9);
+        assert!((got.rotation.matrix() - rotation.matrix()).norm() < 1e-9);
         assert!(umeyama(&from[..2], &to[..2]).is_none());
         let line: Vec<_> = (0..5)
             .map(|i| Vector3::new(f64::from(i), 0.0, 0.0))
