@@ -175,3 +175,68 @@ fn the_same_seed_gives_the_same_result() {
     assert!(a.join("task1.png").is_file());
     std::fs::remove_dir_all(&base).unwrap();
 }
+
+#[test]
+fn a_mission_maps_with_the_learned_geometry() {
+    // The same two minutes of a mission, mapped from the renderer's depth and from the
+    // learned-geometry pipeline (simulated F3DR, GPS scale, ICP, pose graph).
+    let mut truth_config = config_for("polycity-easy", 0);
+    truth_config.mission.time_limit_s = 120.0;
+    let mut learned_config = truth_config.clone();
+    learned_config.mapping.geometry = halo_tasks::config::GeometrySource::F3dr;
+    let Some(text) = encoder(&truth_config) else {
+        return;
+    };
+    let run = |config: &HaloConfig, name: &str| {
+        let options = RunOptions {
+            out_dir: None,
+            mission_name: name.to_owned(),
+            progress: None,
+            ..RunOptions::default()
+        };
+        run_mission(config, Arc::clone(&text), options).unwrap()
+    };
+    let truth = run(&truth_config, "truth-geometry");
+    let learned = run(&learned_config, "learned-geometry");
+    assert!(truth.geometry.is_none());
+    let report = learned.geometry.clone().unwrap();
+    eprintln!(
+        "truth: {} frames, {:.0} m2; f3dr: {} frames, {:.0} m2, {report:?}",
+        truth.frames_fused, truth.explored_m2, learned.frames_fused, learned.explored_m2
+    );
+    assert!(report.batches >= 3, "{report:?}");
+    assert!(
+        report.gps_accepted > 0 && report.scale_from_gps > 0,
+        "{report:?}"
+    );
+    // Frames reach the map once their batch ran: at most a batch and a first batch behind.
+    assert!(learned.frames_fused > 0);
+    assert!(
+        learned.frames_fused + 10 >= report.frames,
+        "{} fused of {}",
+        learned.frames_fused,
+        report.frames
+    );
+    assert!(
+        learned.explored_m2 > 0.5 * truth.explored_m2,
+        "learned geometry explored {:.0} m2, truth {:.0} m2",
+        learned.explored_m2,
+        truth.explored_m2
+    );
+    let reconstruct = learned
+        .deadlines
+        .tasks
+        .iter()
+        .find(|t| t.name == "reconstruct")
+        .unwrap();
+    assert!(reconstruct.completions > 0, "{reconstruct:?}");
+    assert_eq!(reconstruct.deadline_misses, 0, "{reconstruct:?}");
+    assert!(
+        !truth
+            .deadlines
+            .tasks
+            .iter()
+            .any(|t| t.name == "reconstruct"),
+        "the truth run has no reconstruct task"
+    );
+}

@@ -7,6 +7,7 @@
 //! nothing here reads a clock.
 
 pub mod camera;
+mod conversions;
 mod error;
 pub mod experiment;
 pub mod export;

@@ -62,6 +62,10 @@ pub struct RunArgs {
     /// Map kernels: auto, gpu or cpu.
     #[arg(long)]
     pub backend: Option<String>,
+    /// Where the map's depth and poses come from: truth (the renderer's depth at the
+    /// GPS/IMU pose) or f3dr (the learned-geometry pipeline, `[geometry]`).
+    #[arg(long)]
+    pub geometry: Option<String>,
     /// Mission time limit, seconds of simulated time.
     #[arg(long)]
     pub time_limit: Option<f64>,
@@ -144,8 +148,15 @@ fn flags_toml(args: &RunArgs) -> anyhow::Result<String> {
     if let Some(planner) = &args.planner {
         out += &format!("[planner]\nname = {}\n", quoted(planner));
     }
+    let mut mapping = String::new();
     if let Some(backend) = &args.backend {
-        out += &format!("[mapping]\nbackend = {}\n", quoted(backend));
+        mapping += &format!("backend = {}\n", quoted(backend));
+    }
+    if let Some(geometry) = &args.geometry {
+        mapping += &format!("geometry = {}\n", quoted(geometry));
+    }
+    if !mapping.is_empty() {
+        out += &format!("[mapping]\n{mapping}");
     }
     let extra = args
         .time_limit

@@ -1,6 +1,7 @@
 //! `halo recon`: the paper's reconstruction experiment (Table I). A boustrophedon survey is
 //! flown over a world with a frame every 2 m; the learned-geometry pipeline
-//! ([`halo_tasks::geometry::Reconstructor`] over the simulated F3DR) maps it incrementally;
+//! ([`halo_tasks::geometry::Reconstructor`] over the F3DR `geometry.model` selects: the
+//! simulated one by default, or an ONNX export through tract) maps it incrementally;
 //! the result is aligned to the truth and scored (see [`metrics`]).
 
 pub mod metrics;
@@ -11,14 +12,16 @@ pub mod table;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use glam::{Affine3A, DVec3, Vec2};
-use halo_tasks::config::HaloConfig;
+use glam::Vec2;
+use halo_tasks::config::{F3drBackend, HaloConfig};
 use halo_tasks::geometry::{GeometryFrame, GeometryReport, Reconstructor};
-use nalgebra::{Isometry3, Matrix4, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use halo_tasks::perception::{DepthPoseModel, TractF3dr};
+use nalgebra::Point3;
 use serde::Serialize;
 
 use crate::camera::{NadirCamera, world_from_body};
-use crate::f3dr::SimF3dr;
+use crate::conversions::{isometry, vector};
+use crate::f3dr::{FrameStore, SimF3dr};
 use crate::gps::GpsSensor;
 use crate::imu::Imu;
 use crate::world::World;
@@ -94,9 +97,20 @@ pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconRes
         options.fraction,
     );
     let camera = NadirCamera::new(&config.camera)?;
-    let model = SimF3dr::new(&config.sim.f3dr, camera.intrinsics, seed ^ 0xf3d7);
-    let store = model.store();
-    let mut recon = Reconstructor::new(&config.geometry, Box::new(model))?;
+    // The simulated network renders the world itself and finds each frame by its stamp.
+    let (model, store): (Box<dyn DepthPoseModel>, Option<FrameStore>) =
+        match config.geometry.model.backend {
+            F3drBackend::Sim => {
+                let model = SimF3dr::new(&config.sim.f3dr, camera.intrinsics, seed ^ 0xf3d7);
+                let store = model.store();
+                (Box::new(model), Some(store))
+            }
+            F3drBackend::Tract => (
+                Box::new(TractF3dr::load(&config.geometry.model.tract)?),
+                None,
+            ),
+        };
+    let mut recon = Reconstructor::new(&config.geometry, model)?;
     let mut gps = GpsSensor::new(&config.sim.gps, seed ^ 0x6770_7300)?;
     let mut imu = Imu::new(&config.sim.imu, seed ^ 0x1307);
     let stride = config.geometry.cloud_stride_px.max(1);
@@ -132,7 +146,9 @@ pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconRes
             rgb,
             gps_in_world: fix.map(|f| vector(f.position_in_world)),
         };
-        store.remember(Arc::new(frame));
+        if let Some(store) = &store {
+            store.remember(Arc::new(frame));
+        }
         recon.push(geometry_frame, isometry(&hint))?;
     }
     let (cloud, colors) = recon.world_cloud()?;
@@ -220,18 +236,4 @@ fn sample_truth(
             }
         }
     }
-}
-
-fn vector(v: DVec3) -> Vector3<f64> {
-    Vector3::new(v.x, v.y, v.z)
-}
-
-fn isometry(a: &Affine3A) -> Isometry3<f64> {
-    let m = glam::Mat4::from(*a).to_cols_array();
-    let m = Matrix4::from_column_slice(&m.map(f64::from));
-    let r = Rotation3::from_matrix(&m.fixed_view::<3, 3>(0, 0).into_owned());
-    Isometry3::from_parts(
-        Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
-        UnitQuaternion::from_rotation_matrix(&r),
-    )
 }

@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use halo_runtime::{JobContext, Queue, RealClock, TaskGraph, Trigger, ms_to_ns};
-use halo_tasks::config::HaloConfig;
+use halo_tasks::config::{GeometrySource, HaloConfig};
 use halo_tasks::link::FlightLink;
 use halo_tasks::perception::PatchFeatures;
 
@@ -109,6 +109,16 @@ pub fn build(
         Queue::triggering("observations", &rt.queues.observations, &fuse_trigger);
     graph.watch_queue(&frames);
     graph.watch_queue(&observations);
+    // With learned geometry, perceived frames go through the reconstruct task first.
+    let learned = config.mapping.geometry == GeometrySource::F3dr;
+    let reconstruct_trigger = Trigger::new();
+    let perceived: Queue<Arc<Observation>> = if learned {
+        let q = Queue::triggering("perceived", &rt.queues.observations, &reconstruct_trigger);
+        graph.watch_queue(&q);
+        q
+    } else {
+        observations.clone()
+    };
 
     // camera: 2 Hz, a frame only after enough motion.
     {
@@ -122,11 +132,12 @@ pub fn build(
                     if s.task.is_none() || !s.capture(ctx.release_ns(), &mut frame)? {
                         return Ok(());
                     }
-                    let world_from_camera_estimate =
+                    let (world_from_camera_estimate, gps_fix) =
                         s.estimated_world_from_camera(ctx.release_ns());
                     let captured = CapturedFrame {
                         frame: frame.clone(),
                         world_from_camera_estimate,
+                        gps_fix,
                     };
                     frames.push(ctx.publish_ns(), Arc::new(captured));
                     Ok(())
@@ -137,7 +148,7 @@ pub fn build(
     // perceive: the image encoder, with its modelled onboard latency.
     {
         let (errors, observations, frames) =
-            (Arc::clone(errors), observations.clone(), frames.clone());
+            (Arc::clone(errors), perceived.clone(), frames.clone());
         let latency_ns = ms_to_ns(config.perception.modelled_latency_ms);
         graph.event(
             spec("perceive", &t.perceive)?,
@@ -151,6 +162,7 @@ pub fn build(
                             let observation = Observation {
                                 captured: captured.value,
                                 features,
+                                geometry: None,
                             };
                             observations.push(ctx.publish_ns(), Arc::new(observation));
                         }
@@ -163,6 +175,30 @@ pub fn build(
                         }
                     }
                 }
+            },
+        )?;
+    }
+    // reconstruct: the F3DR network, scale, ICP and the pose graph make frames metric.
+    if learned {
+        let (state, errors, observations) =
+            (Arc::clone(state), Arc::clone(errors), observations.clone());
+        let latency_ns = ms_to_ns(config.geometry.modelled_latency_ms);
+        graph.event(
+            spec("reconstruct", &t.reconstruct)?,
+            &reconstruct_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    while let Some(observation) = perceived.pop(ctx.start_ns()) {
+                        let done = s.reconstruct(observation.value)?;
+                        if done.batch_ran {
+                            ctx.set_modelled_exec_ns(latency_ns);
+                        }
+                        for ready in done.ready {
+                            observations.push(ctx.publish_ns(), ready);
+                        }
+                    }
+                    Ok(())
+                });
             },
         )?;
     }

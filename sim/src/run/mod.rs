@@ -3,6 +3,7 @@
 
 mod geo;
 mod graph;
+mod learned;
 mod record;
 mod result;
 mod snapshot;
@@ -250,6 +251,7 @@ pub fn run_mission(
             .unwrap_or_else(std::sync::PoisonError::into_inner)
             .as_ref()
             .map(FlightLink::report),
+        geometry: s.learned.as_ref().map(|l| l.report()),
     };
     if let Some(dir) = &options.out_dir {
         write_png(&render_snapshot(&s), &dir.join("final_map.png"))?;

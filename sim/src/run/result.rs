@@ -55,6 +55,10 @@ pub struct MissionResult {
     /// What the MAVLink link did (with `--mavlink`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub link: Option<halo_tasks::link::FlightLinkReport>,
+    /// What the learned-geometry pipeline did (`mapping.geometry = "f3dr"`): batches, scale
+    /// sources, ICP kept and rejected, GPS priors accepted, rejected and missing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub geometry: Option<halo_tasks::geometry::GeometryReport>,
 }
 
 /// CR as HALO scores it: optimal over travelled; a task already satisfied where it began

@@ -2,17 +2,22 @@
 //! the planner and the mission's progress. Each task body is a method here, so the task graph
 //! (graph.rs) only says when each runs.
 
+use std::sync::Arc;
+
 use glam::{Affine3A, DVec3, Mat4, Vec2};
 use halo_kernels::{CellBox, DepthFrame, FeatureMap, Intrinsics as KernelIntrinsics, Kernels};
-use halo_tasks::config::HaloConfig;
+use halo_tasks::config::{GeometrySource, HaloConfig};
+use halo_tasks::geometry::MetricFrame;
 use halo_tasks::mapping::{FrontierMap, RelevancyGrid, SemanticMap};
 use halo_tasks::mission::{Termination, TerminationInput, termination_for};
 use halo_tasks::perception::{PatchFeatures, TextEncoder};
 use halo_tasks::planning::{LocalPlan, Planner, PlannerInput};
 
+use super::learned::{LearnedGeometry, Reconstructed};
 use super::result::{TaskResult, competitive_ratio};
 use super::track::PoseEstimator;
 use crate::camera::{Frame, NadirCamera};
+use crate::conversions::mat4;
 use crate::world::World;
 use crate::{GpsFix, GpsSensor, Imu, SimError, Vehicle};
 
@@ -34,6 +39,8 @@ pub struct ActiveTask {
 pub struct CapturedFrame {
     pub frame: Frame,
     pub world_from_camera_estimate: Affine3A,
+    /// The fix taken with the frame (`None` in a dropout): the learned geometry's GPS prior.
+    pub gps_fix: Option<GpsFix>,
 }
 
 /// A frame and its patch features, ready to fuse.
@@ -41,6 +48,9 @@ pub struct CapturedFrame {
 pub struct Observation {
     pub captured: std::sync::Arc<CapturedFrame>,
     pub features: PatchFeatures,
+    /// Reconstructed depth and pose (`mapping.geometry = "f3dr"`); `None`: the renderer's
+    /// depth at the estimated pose.
+    pub geometry: Option<MetricFrame>,
 }
 
 /// Called with the state and the task index when a task ends (the run writes snapshots).
@@ -75,6 +85,8 @@ pub struct MissionState {
     pub estimated_world_from_body: Option<Affine3A>,
     /// Called with (task index, state) when a task ends, to write snapshots.
     pub on_task_end: Option<TaskEndHook>,
+    /// The learned-geometry pipeline, when the map is built from it.
+    pub learned: Option<LearnedGeometry>,
 }
 
 impl std::fmt::Debug for MissionState {
@@ -123,6 +135,10 @@ impl MissionState {
         let g = *map.geometry();
         let frontiers = FrontierMap::new(params, [g.origin_x, g.origin_y], g.cell_size);
         let odometry = vehicle.odometry();
+        let learned = match config.mapping.geometry {
+            GeometrySource::Truth => None,
+            GeometrySource::F3dr => Some(LearnedGeometry::new(&config, camera.intrinsics)?),
+        };
         Ok(Self {
             gps: GpsSensor::new(&config.sim.gps, seed ^ 0x6770_7300)?,
             imu: Imu::new(&config.sim.imu, seed ^ 0x696d_7500),
@@ -152,6 +168,7 @@ impl MissionState {
             last_gps_fix: None,
             estimated_world_from_body: None,
             on_task_end: None,
+            learned,
         })
     }
 
@@ -272,8 +289,9 @@ impl MissionState {
         Ok(true)
     }
 
-    /// Where the estimator thinks the camera is (GPS position, IMU attitude).
-    pub fn estimated_world_from_camera(&mut self, now_ns: u64) -> Affine3A {
+    /// Where the estimator thinks the camera is (GPS position, IMU attitude), and the fix
+    /// it took.
+    pub fn estimated_world_from_camera(&mut self, now_ns: u64) -> (Affine3A, Option<GpsFix>) {
         let odometry = self.vehicle.odometry();
         let fix = self.gps.measure(now_ns, odometry.position_in_world);
         let position = self.pose.update(
@@ -289,7 +307,22 @@ impl MissionState {
             self.last_gps_fix = fix;
         }
         self.estimated_world_from_body = Some(world_from_body);
-        self.camera.world_from_camera(&world_from_body)
+        (self.camera.world_from_camera(&world_from_body), fix)
+    }
+
+    /// Reconstruct: one perceived frame into the learned-geometry pipeline; what it made
+    /// metric comes back. Without the pipeline the observation passes through.
+    pub fn reconstruct(
+        &mut self,
+        observation: Arc<Observation>,
+    ) -> Result<Reconstructed, SimError> {
+        match &mut self.learned {
+            Some(learned) => learned.push(observation),
+            None => Ok(Reconstructed {
+                ready: vec![observation],
+                batch_ran: false,
+            }),
+        }
     }
 
     /// Fuse: one observation into the map.
@@ -297,19 +330,35 @@ impl MissionState {
         let frame = &observation.captured.frame;
         let i = self.camera.intrinsics;
         let f = &observation.features;
-        // The simulator's pixel (u, v) has its centre at (u, v); the kernels' at (u + 0.5, v + 0.5).
-        let depth = DepthFrame {
-            depth: &frame.depth_m,
-            width: frame.width,
-            height: frame.height,
-            intrinsics: KernelIntrinsics {
-                fx: i.fx,
-                fy: i.fy,
-                cx: i.cx + 0.5,
-                cy: i.cy + 0.5,
+        // The simulator's and the reconstructor's pixel (u, v) has its centre at (u, v); the
+        // kernels' at (u + 0.5, v + 0.5).
+        let depth = match &observation.geometry {
+            None => DepthFrame {
+                depth: &frame.depth_m,
+                width: frame.width,
+                height: frame.height,
+                intrinsics: KernelIntrinsics {
+                    fx: i.fx,
+                    fy: i.fy,
+                    cx: i.cx + 0.5,
+                    cy: i.cy + 0.5,
+                },
+                world_from_camera: Mat4::from(observation.captured.world_from_camera_estimate),
+                max_range: self.camera.max_range_m,
             },
-            world_from_camera: Mat4::from(observation.captured.world_from_camera_estimate),
-            max_range: self.camera.max_range_m,
+            Some(m) => DepthFrame {
+                depth: &m.depth_m,
+                width: m.width,
+                height: m.height,
+                intrinsics: KernelIntrinsics {
+                    fx: m.intrinsics.fx,
+                    fy: m.intrinsics.fy,
+                    cx: m.intrinsics.cx + 0.5,
+                    cy: m.intrinsics.cy + 0.5,
+                },
+                world_from_camera: mat4(&m.world_from_camera),
+                max_range: self.camera.max_range_m,
+            },
         };
         let features = FeatureMap {
             data: &f.data,
@@ -377,6 +426,9 @@ impl MissionState {
     }
 
     pub fn plan_local(&mut self, now_ns: u64) -> Result<(), SimError> {
+        if self.task.is_some() && self.map.known_cells() == 0 && self.learned.is_some() {
+            self.bootstrap_leg();
+        }
         if self.task.is_none() || self.map.known_cells() == 0 {
             return Ok(());
         }
@@ -398,6 +450,25 @@ impl MissionState {
             }
         }
         Ok(())
+    }
+
+    /// With learned geometry nothing is mapped until the first batch (10 frames, each 2 m
+    /// on) is reconstructed, and a hovering vehicle takes no frames: it flies a straight leg
+    /// towards the world's centre, half again as long as the batch needs, then the planner
+    /// takes over.
+    fn bootstrap_leg(&mut self) {
+        if !self.route.is_empty() {
+            return;
+        }
+        let here = Vec2::from_array(self.vehicle_m());
+        let bounds = self.world.bounds();
+        let towards = ((bounds.min + bounds.max) * 0.5 - here).normalize_or(Vec2::X);
+        let length = 1.5
+            * self.config.geometry.first_batch_frames as f32
+            * self.config.mapping.min_motion_m as f32;
+        let end = bounds.clamp(here + towards * length);
+        self.vehicle.set_waypoints(&[end]);
+        self.route = vec![end.to_array()];
     }
 
     /// Vehicle tracking: fly the route; the oracle checks the position; the time limit holds.

@@ -1,6 +1,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::check::{Checker, Validate};
+use super::f3dr_model::F3drModelConfig;
 
 /// The learned-geometry pipeline (HALO's mapper settings, REFERENCE.md), used when
 /// `mapping.geometry = "f3dr"` and by `halo recon`.
@@ -32,6 +33,10 @@ pub struct GeometryConfig {
     pub nominal_depth_m: f64,
     /// Every n-th pixel (in both directions) of a frame is kept as a map/evaluation point.
     pub cloud_stride_px: u32,
+    /// Modelled time of one batch through the network on the virtual clock (`halo sim`):
+    /// ~2 s on an Orin (config/orin.toml), within the reconstruct task's 3 s deadline.
+    pub modelled_latency_ms: f64,
+    pub model: F3drModelConfig,
     pub icp: IcpConfig,
     pub pose_graph: PoseGraphConfig,
 }
@@ -50,6 +55,8 @@ impl Default for GeometryConfig {
             scale_window_frames: 30,
             nominal_depth_m: 40.0,
             cloud_stride_px: 8,
+            modelled_latency_ms: 2000.0,
+            model: F3drModelConfig::default(),
             icp: IcpConfig::default(),
             pose_graph: PoseGraphConfig::default(),
         }
@@ -178,6 +185,12 @@ impl Validate for GeometryConfig {
         }
         check.positive("nominal_depth_m", self.nominal_depth_m, "metres");
         check.at_least_one("cloud_stride_px", self.cloud_stride_px.into(), "pixels");
+        check.non_negative(
+            "modelled_latency_ms",
+            self.modelled_latency_ms,
+            "milliseconds",
+        );
+        check.section("model", &self.model);
         check.section("icp", &self.icp);
         check.section("pose_graph", &self.pose_graph);
     }

@@ -6,6 +6,7 @@
 
 mod camera;
 mod check;
+mod f3dr_model;
 mod geometry;
 mod layers;
 mod link;
@@ -24,6 +25,7 @@ use serde::{Deserialize, Serialize};
 
 pub use camera::CameraConfig;
 pub use check::{Checker, Validate};
+pub use f3dr_model::{F3drBackend, F3drModelConfig, TractF3drConfig};
 pub use geometry::{GeometryConfig, IcpConfig, PoseGraphConfig};
 pub use link::{CommandMode, FailsafeAction, LinkConfig, SigningConfig};
 pub use mapping::{FeatureStorage, FrontierConfig, GeometrySource, KernelBackend, MappingConfig};

@@ -176,3 +176,32 @@ impl Validate for SimImageEncoderConfig {
         check.non_negative("noise_sigma", self.noise_sigma, "a standard deviation");
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::config::HaloConfig;
+
+    #[test]
+    fn an_origin_off_the_globe_is_refused_by_key() {
+        for origin in [
+            "[91.0, 0.0, 0.0]",
+            "[40.0, 181.0, 0.0]",
+            "[40.0, -75.0, nan]",
+        ] {
+            let toml = format!("[sim]\norigin_wgs84 = {origin}\n");
+            let Err(e) = HaloConfig::from_layers(&[("o.toml", &toml)]) else {
+                panic!("{origin} accepted");
+            };
+            assert_eq!(e.problems.len(), 1, "{origin}: {:?}", e.problems);
+            let p = &e.problems[0];
+            assert_eq!(
+                (p.file.as_str(), p.key.as_str()),
+                ("o.toml", "sim.origin_wgs84")
+            );
+            assert!(p.message.contains("latitude within"), "{}", p.message);
+        }
+        let ok =
+            HaloConfig::from_layers(&[("o.toml", "[sim]\norigin_wgs84 = [39.95, -75.19, 10.0]\n")]);
+        assert!(ok.is_ok(), "{ok:?}");
+    }
+}

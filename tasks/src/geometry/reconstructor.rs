@@ -21,7 +21,7 @@ use super::gps_gate::{GpsDecision, GpsFix, GpsGate, GpsGateParams};
 use super::icp::{ColoredIcpParams, IcpGate, IcpStage, Verdict, accept, colored_icp};
 use super::pose_graph::{BetweenKind, NodeId, PoseGraph, PoseGraphParams};
 use super::report::GeometryReport;
-use super::scale::{ScaleEstimator, median_depth_ratio};
+use super::scale::{ScaleEstimator, median_depth, median_depth_ratio_over};
 use crate::Error;
 use crate::config::GeometryConfig;
 use crate::perception::{BatchImage, DepthPoseModel, FrameReconstruction, RgbImage};
@@ -275,7 +275,7 @@ impl Reconstructor {
             rec.depth.iter_mut().for_each(|d| *d *= scale as f32);
         }
 
-        let node = self.add_node(batch, &recs, &submap_from_camera)?;
+        let node = self.add_node(batch, &recs)?;
         let world_from_submap = self.graph.world_from_submap(node)?;
         let mut out = Vec::with_capacity(batch.frames.len() - fresh);
         let mut stored = Vec::with_capacity(batch.frames.len() - fresh);
@@ -307,26 +307,26 @@ impl Reconstructor {
         batch: &Batch<GeometryFrame>,
         recs: &[FrameReconstruction],
     ) -> Option<f64> {
-        let (mut reference, mut raw) = (Vec::new(), Vec::new());
-        for (k, frame) in batch.frames.iter().take(batch.overlap).enumerate() {
-            if let Some((_, _, depth)) = self
-                .carry
-                .frames
-                .iter()
-                .find(|(s, _, _)| *s == frame.stamp_ns)
-            {
-                reference.extend_from_slice(depth);
-                raw.extend_from_slice(&recs[k].depth);
-            }
-        }
-        median_depth_ratio(&reference, &raw, 7)
+        let pairs: Vec<(&[f32], &[f32])> = batch
+            .frames
+            .iter()
+            .take(batch.overlap)
+            .zip(recs)
+            .filter_map(|(frame, rec)| {
+                self.carry
+                    .frames
+                    .iter()
+                    .find(|(s, _, _)| *s == frame.stamp_ns)
+                    .map(|(_, _, depth)| (depth.as_slice(), rec.depth.as_slice()))
+            })
+            .collect();
+        median_depth_ratio_over(&pairs, 7)
     }
 
     fn add_node(
         &mut self,
         batch: &Batch<GeometryFrame>,
         recs: &[FrameReconstruction],
-        submap_from_camera: &[Isometry3<f64>],
     ) -> Result<NodeId, Error> {
         let first = &batch.frames[0];
         let Some(previous) = self.submaps.last().map(|s| s.node) else {
@@ -351,7 +351,6 @@ impl Reconstructor {
         if self.config.icp.enabled {
             self.add_icp(previous, node, &batch.frames[0], &recs[0], prev_from_this)?;
         }
-        let _ = submap_from_camera;
         self.add_gps(
             node,
             first.gps_in_world,
@@ -366,10 +365,7 @@ impl Reconstructor {
 
     /// The scale that puts the frame's median depth at `nominal_depth_m`.
     fn nominal_scale(&self, rec: &FrameReconstruction) -> f64 {
-        let ones = vec![1.0f32; rec.depth.len()];
-        median_depth_ratio(&ones, &rec.depth, 7).map_or(1.0, |inverse_depth| {
-            self.config.nominal_depth_m * inverse_depth
-        })
+        median_depth(&rec.depth, 7).map_or(1.0, |median| self.config.nominal_depth_m / median)
     }
 
     /// Where the previous batch placed a frame it shares with this one.

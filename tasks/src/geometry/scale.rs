@@ -199,18 +199,38 @@ pub fn gps_scale(
 
 /// Median of `reference[i] / depth[i]` over pixels (every `stride`-th) valid in both.
 pub fn median_depth_ratio(reference: &[f32], depth: &[f32], stride: usize) -> Option<f64> {
-    let mut ratios: Vec<f64> = reference
+    median_depth_ratio_over(&[(reference, depth)], stride)
+}
+
+/// [`median_depth_ratio`] over several frame pairs at once (a batch's overlap frames).
+pub fn median_depth_ratio_over(pairs: &[(&[f32], &[f32])], stride: usize) -> Option<f64> {
+    let mut ratios: Vec<f64> = pairs
         .iter()
-        .zip(depth)
-        .step_by(stride.max(1))
+        .flat_map(|(reference, depth)| reference.iter().zip(depth.iter()).step_by(stride.max(1)))
         .filter(|(r, d)| r.is_finite() && d.is_finite() && **r > 0.0 && **d > 0.0)
         .map(|(r, d)| f64::from(*r) / f64::from(*d))
         .collect();
-    if ratios.len() < 16 {
+    median(&mut ratios)
+}
+
+/// Median of every `stride`-th valid (finite, positive) depth.
+pub fn median_depth(depth: &[f32], stride: usize) -> Option<f64> {
+    let mut valid: Vec<f64> = depth
+        .iter()
+        .step_by(stride.max(1))
+        .filter(|d| d.is_finite() && **d > 0.0)
+        .map(|d| f64::from(*d))
+        .collect();
+    median(&mut valid)
+}
+
+/// Too few samples (under 16) have no trustworthy median.
+fn median(values: &mut [f64]) -> Option<f64> {
+    if values.len() < 16 {
         return None;
     }
-    let mid = ratios.len() / 2;
-    let (_, median, _) = ratios.select_nth_unstable_by(mid, f64::total_cmp);
+    let mid = values.len() / 2;
+    let (_, median, _) = values.select_nth_unstable_by(mid, f64::total_cmp);
     Some(*median)
 }
 
@@ -340,6 +360,14 @@ mod tests {
         let r = median_depth_ratio(&reference, &depth, 1).expect("enough");
         assert!((r - 2.0).abs() < 1e-6);
         assert!(median_depth_ratio(&reference[..4], &depth[..4], 1).is_none());
+        // Over two frames: ten pairs at ratio 3 and eleven at 2 (the second with a NaN).
+        let (a, b) = (vec![3.0f32; 10], vec![1.0f32; 10]);
+        let (mut c, d) = (vec![4.0f32; 12], vec![2.0f32; 12]);
+        c[0] = f32::NAN;
+        let r = median_depth_ratio_over(&[(&a, &b), (&c, &d)], 1).expect("21 pairs");
+        assert_eq!(r, 2.0);
+        assert_eq!(median_depth(&d, 1), None, "12 depths are too few");
+        assert_eq!(median_depth(&depth, 1), Some(52.0));
         let mut est = ScaleEstimator::new(0.1, 1.0, true, 30);
         assert!(
             est.next(&Isometry3::identity(), &line(3, 1.0), &[None], None, 0, 1.0)

@@ -241,3 +241,25 @@ impl FlightLink {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn signing_without_a_key_file_says_which_keys_to_set() {
+        let mut config = LinkConfig::default();
+        config.signing.enabled = true;
+        config.signing.key_file = None;
+        let Err(e) = signer_from_config(&config) else {
+            panic!("signing with no key must be refused");
+        };
+        let text = e.to_string();
+        assert!(
+            text.contains("link.signing.key_file") && text.contains("link.signing.enabled = false"),
+            "{text}"
+        );
+        config.signing.enabled = false;
+        assert!(matches!(signer_from_config(&config), Ok(None)));
+    }
+}

@@ -5,16 +5,22 @@
 //! - [`ImageEncoder`]: an image to a patch feature map ([`PatchFeatures`]);
 //!   [`TractImageEncoder`] runs a dense-feature ONNX model.
 //! - [`DepthPoseModel`]: the 3-D reconstruction network (F3DR): a batch of images to per-frame
-//!   depth, confidence, intrinsics and pose relative to the batch's first frame, up to scale.
+//!   depth, confidence, intrinsics and pose relative to the batch's first frame, up to scale;
+//!   [`TractF3dr`] runs an ONNX export with VGGT's I/O.
 
 mod cache;
 mod depth_pose;
 mod image;
 mod minilm;
 mod model_file;
+mod resample;
 mod runtime;
 mod text;
+#[cfg(test)]
+mod tiny_vggt;
+mod tract_f3dr;
 mod tract_image;
+mod vggt_pose;
 
 pub use cache::EmbeddingCache;
 pub use depth_pose::{BatchImage, DepthPoseModel, FrameReconstruction, PinholeIntrinsics};
@@ -22,4 +28,6 @@ pub use image::{ImageEncoder, PatchFeatures, RgbImage};
 pub use minilm::MiniLmEncoder;
 pub use model_file::{FETCH_HINT, check_model_file, sha256_file};
 pub use text::{TextEncoder, cosine, l2_normalize};
+pub use tract_f3dr::TractF3dr;
 pub use tract_image::{TractImageEncoder, TractImageEncoderOptions};
+pub use vggt_pose::{POSE_ENCODING_LEN, decode_pose_encoding};

@@ -1,0 +1,104 @@
+//! `mapping.geometry = "f3dr"`: the mission maps with the learned-geometry pipeline instead
+//! of the renderer's true depth. Perceived frames wait here until the reconstructor has put
+//! them in a batch and made them metric; then they go on to the fuse task with the
+//! reconstructed depth and pose.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use halo_tasks::config::{F3drBackend, HaloConfig};
+use halo_tasks::geometry::{GeometryFrame, GeometryReport, Reconstructor};
+use halo_tasks::perception::{DepthPoseModel, TractF3dr};
+
+use super::state::Observation;
+use crate::conversions::{isometry, vector};
+use crate::f3dr::{FrameStore, SimF3dr};
+use crate::{Intrinsics, SimError};
+
+pub struct LearnedGeometry {
+    reconstructor: Reconstructor,
+    /// The simulated network renders the world itself and finds each frame by its stamp.
+    store: Option<FrameStore>,
+    waiting: BTreeMap<u64, Arc<Observation>>,
+}
+
+impl std::fmt::Debug for LearnedGeometry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LearnedGeometry")
+            .field("waiting", &self.waiting.len())
+            .finish_non_exhaustive()
+    }
+}
+
+/// What one observation through the reconstructor gave.
+#[derive(Debug, Default)]
+pub struct Reconstructed {
+    /// Observations with metric geometry, in stamp order, ready to fuse.
+    pub ready: Vec<Arc<Observation>>,
+    /// A batch went through the network (the job's modelled latency is the network's).
+    pub batch_ran: bool,
+}
+
+impl LearnedGeometry {
+    pub fn new(config: &HaloConfig, intrinsics: Intrinsics) -> Result<Self, SimError> {
+        let (model, store): (Box<dyn DepthPoseModel>, Option<FrameStore>) =
+            match config.geometry.model.backend {
+                F3drBackend::Sim => {
+                    let model =
+                        SimF3dr::new(&config.sim.f3dr, intrinsics, config.sim.seed ^ 0xf3d7);
+                    let store = model.store();
+                    (Box::new(model), Some(store))
+                }
+                F3drBackend::Tract => (
+                    Box::new(TractF3dr::load(&config.geometry.model.tract)?),
+                    None,
+                ),
+            };
+        Ok(Self {
+            reconstructor: Reconstructor::new(&config.geometry, model)?,
+            store,
+            waiting: BTreeMap::new(),
+        })
+    }
+
+    pub fn report(&self) -> GeometryReport {
+        self.reconstructor.report()
+    }
+
+    pub fn push(&mut self, observation: Arc<Observation>) -> Result<Reconstructed, SimError> {
+        let captured = &observation.captured;
+        let frame = &captured.frame;
+        if let Some(store) = &self.store {
+            store.remember(Arc::new(frame.clone()));
+        }
+        let geometry_frame = GeometryFrame {
+            stamp_ns: frame.t_ns,
+            width: frame.width,
+            height: frame.height,
+            rgb: Arc::new(frame.rgb.as_flattened().to_vec()),
+            gps_in_world: captured.gps_fix.map(|f| vector(f.position_in_world)),
+        };
+        let hint = isometry(&captured.world_from_camera_estimate);
+        self.waiting.insert(frame.t_ns, Arc::clone(&observation));
+        let batches_before = self.reconstructor.report().batches;
+        let metric = self.reconstructor.push(geometry_frame, hint)?;
+        let batch_ran = self.reconstructor.report().batches > batches_before;
+        let mut ready = Vec::with_capacity(metric.len());
+        for m in metric {
+            // Overlap frames come back once per batch they are in: fused the first time.
+            let Some(waiting) = self.waiting.remove(&m.stamp_ns) else {
+                continue;
+            };
+            let (captured, features) = match Arc::try_unwrap(waiting) {
+                Ok(o) => (o.captured, o.features),
+                Err(shared) => (Arc::clone(&shared.captured), shared.features.clone()),
+            };
+            ready.push(Arc::new(Observation {
+                captured,
+                features,
+                geometry: Some(m),
+            }));
+        }
+        Ok(Reconstructed { ready, batch_ran })
+    }
+}
