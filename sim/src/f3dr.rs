@@ -238,3 +238,24 @@ fn mean_depth(depth: &[f32]) -> Option<f32> {
 #[cfg(test)]
 #[path = "f3dr_tests.rs"]
 mod tests;
+
+/// The network `[geometry.model]` selects, and for the simulated one the store its frames
+/// must be remembered in (it renders the world itself and finds each frame by its stamp).
+pub fn f3dr_model(
+    config: &halo_tasks::config::HaloConfig,
+    intrinsics: Intrinsics,
+) -> Result<(Box<dyn DepthPoseModel>, Option<FrameStore>), crate::SimError> {
+    Ok(match config.geometry.model.backend {
+        halo_tasks::config::F3drBackend::Sim => {
+            let model = SimF3dr::new(&config.sim.f3dr, intrinsics, config.sim.seed ^ 0xf3d7);
+            let store = model.store();
+            (Box::new(model), Some(store))
+        }
+        halo_tasks::config::F3drBackend::Tract => (
+            Box::new(halo_tasks::perception::TractF3dr::load(
+                &config.geometry.model.tract,
+            )?),
+            None,
+        ),
+    })
+}

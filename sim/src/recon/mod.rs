@@ -13,15 +13,14 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use glam::Vec2;
-use halo_tasks::config::{F3drBackend, HaloConfig};
+use halo_tasks::config::HaloConfig;
 use halo_tasks::geometry::{GeometryFrame, GeometryReport, Reconstructor};
-use halo_tasks::perception::{DepthPoseModel, TractF3dr};
 use nalgebra::Point3;
 use serde::Serialize;
 
 use crate::camera::{NadirCamera, world_from_body};
 use crate::conversions::{isometry, vector};
-use crate::f3dr::{FrameStore, SimF3dr};
+use crate::f3dr::f3dr_model;
 use crate::gps::GpsSensor;
 use crate::imu::Imu;
 use crate::world::World;
@@ -97,19 +96,7 @@ pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconRes
         options.fraction,
     );
     let camera = NadirCamera::new(&config.camera)?;
-    // The simulated network renders the world itself and finds each frame by its stamp.
-    let (model, store): (Box<dyn DepthPoseModel>, Option<FrameStore>) =
-        match config.geometry.model.backend {
-            F3drBackend::Sim => {
-                let model = SimF3dr::new(&config.sim.f3dr, camera.intrinsics, seed ^ 0xf3d7);
-                let store = model.store();
-                (Box::new(model), Some(store))
-            }
-            F3drBackend::Tract => (
-                Box::new(TractF3dr::load(&config.geometry.model.tract)?),
-                None,
-            ),
-        };
+    let (model, store) = f3dr_model(&config, camera.intrinsics)?;
     let mut recon = Reconstructor::new(&config.geometry, model)?;
     let mut gps = GpsSensor::new(&config.sim.gps, seed ^ 0x6770_7300)?;
     let mut imu = Imu::new(&config.sim.imu, seed ^ 0x1307);

@@ -135,7 +135,7 @@ pub fn build(
                     let (world_from_camera_estimate, gps_fix) =
                         s.estimated_world_from_camera(ctx.release_ns());
                     let captured = CapturedFrame {
-                        frame: frame.clone(),
+                        frame: Arc::new(frame.clone()),
                         world_from_camera_estimate,
                         gps_fix,
                     };

@@ -6,13 +6,12 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use halo_tasks::config::{F3drBackend, HaloConfig};
+use halo_tasks::config::HaloConfig;
 use halo_tasks::geometry::{GeometryFrame, GeometryReport, Reconstructor};
-use halo_tasks::perception::{DepthPoseModel, TractF3dr};
 
 use super::state::Observation;
 use crate::conversions::{isometry, vector};
-use crate::f3dr::{FrameStore, SimF3dr};
+use crate::f3dr::{FrameStore, f3dr_model};
 use crate::{Intrinsics, SimError};
 
 pub struct LearnedGeometry {
@@ -41,19 +40,7 @@ pub struct Reconstructed {
 
 impl LearnedGeometry {
     pub fn new(config: &HaloConfig, intrinsics: Intrinsics) -> Result<Self, SimError> {
-        let (model, store): (Box<dyn DepthPoseModel>, Option<FrameStore>) =
-            match config.geometry.model.backend {
-                F3drBackend::Sim => {
-                    let model =
-                        SimF3dr::new(&config.sim.f3dr, intrinsics, config.sim.seed ^ 0xf3d7);
-                    let store = model.store();
-                    (Box::new(model), Some(store))
-                }
-                F3drBackend::Tract => (
-                    Box::new(TractF3dr::load(&config.geometry.model.tract)?),
-                    None,
-                ),
-            };
+        let (model, store) = f3dr_model(config, intrinsics)?;
         Ok(Self {
             reconstructor: Reconstructor::new(&config.geometry, model)?,
             store,
@@ -69,7 +56,7 @@ impl LearnedGeometry {
         let captured = &observation.captured;
         let frame = &captured.frame;
         if let Some(store) = &self.store {
-            store.remember(Arc::new(frame.clone()));
+            store.remember(Arc::clone(frame));
         }
         let geometry_frame = GeometryFrame {
             stamp_ns: frame.t_ns,
@@ -80,9 +67,9 @@ impl LearnedGeometry {
         };
         let hint = isometry(&captured.world_from_camera_estimate);
         self.waiting.insert(frame.t_ns, Arc::clone(&observation));
-        let batches_before = self.reconstructor.report().batches;
+        let batches_before = self.reconstructor.batches();
         let metric = self.reconstructor.push(geometry_frame, hint)?;
-        let batch_ran = self.reconstructor.report().batches > batches_before;
+        let batch_ran = self.reconstructor.batches() > batches_before;
         let mut ready = Vec::with_capacity(metric.len());
         for m in metric {
             // Overlap frames come back once per batch they are in: fused the first time.

@@ -37,7 +37,8 @@ pub struct ActiveTask {
 /// A frame with the pose the estimator believed when it was taken.
 #[derive(Debug)]
 pub struct CapturedFrame {
-    pub frame: Frame,
+    /// Shared with the simulated F3DR's frame store under learned geometry.
+    pub frame: Arc<Frame>,
     pub world_from_camera_estimate: Affine3A,
     /// The fix taken with the frame (`None` in a dropout): the learned geometry's GPS prior.
     pub gps_fix: Option<GpsFix>,

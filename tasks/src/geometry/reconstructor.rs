@@ -158,6 +158,11 @@ impl Reconstructor {
         }
     }
 
+    /// Batches reconstructed so far.
+    pub fn batches(&self) -> u64 {
+        self.report.batches
+    }
+
     pub fn report(&self) -> GeometryReport {
         let mut r = self.report.clone();
         let c = self.gate.counts();
