@@ -52,6 +52,10 @@ skip=(
     # exchange with the same peer runs under qemu in the other mavlink_peer tests.
     --skip sim_sends_its_hops_as_repositions
     --skip sim_uploads_the_grid_graph_and_switches_mission_items
+    # `halo sim --save-replay` (40 s of mission) then `halo fly` replaying it on the real
+    # clock through two ONNX models: emulated, the pipeline cannot keep the replay's pace.
+    # The replay reader, the tiny encoder and the link run under qemu in their unit tests.
+    --skip fly_replays_a_recorded_sequence_against_the_peer
     # `halo recon` over 310 m of forest (156 rendered 640x480 frames, F3DR noise per pixel,
     # ICP per submap): ~40 s native each, an hour under qemu. The geometry's unit tests
     # (batching, scale, ICP, pose graph, reconstructor, simulated F3DR) run under qemu.

@@ -473,3 +473,156 @@ fn a_garbage_flood_is_counted_and_starves_no_task() {
         "{link_task}"
     );
 }
+
+/// The first fix of a replayed sequence, as MAVLink's degrees * 1e7.
+fn first_fix_e7(replay: &Path) -> (String, String) {
+    let gps = std::fs::read_to_string(replay.join("gps.csv")).unwrap();
+    let row: Vec<f64> = gps
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let e7 = |deg: f64| format!("{}", (deg * 1e7).round() as i64);
+    (e7(row[1]), e7(row[2]))
+}
+
+/// `halo fly` end to end: `halo sim --save-replay` records 40 s of a mission; `halo fly`
+/// replays it on the real clock through a tract image encoder and a tract F3DR (tiny ONNX
+/// models with the real ones' I/O, written here), maps, plans and sends its hops to the
+/// pymavlink vehicle, signed and inside the recorded world's fence.
+#[test]
+fn fly_replays_a_recorded_sequence_against_the_peer() {
+    if !common::models_present() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("halo-fly-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let replay = dir.join("replay");
+    let out = common::halo(&[
+        "sim",
+        "--time-limit",
+        "40",
+        "--no-progress",
+        "--no-record",
+        "--save-replay",
+        replay.to_str().unwrap(),
+    ]);
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let frames = std::fs::read_to_string(replay.join("images.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert!(frames >= 15, "{frames} frames recorded");
+
+    let encoder = dir.join("encoder.onnx");
+    std::fs::write(
+        &encoder,
+        halo_tasks::perception::fixtures::tiny_image_encoder_onnx(640, 480, 16, 384),
+    )
+    .unwrap();
+    let vggt = dir.join("vggt.onnx");
+    std::fs::write(
+        &vggt,
+        halo_tasks::perception::fixtures::tiny_vggt_onnx(64, 48, false),
+    )
+    .unwrap();
+    let key = dir.join("signing.key");
+    std::fs::write(&key, hex(&KEY)).unwrap();
+    std::fs::set_permissions(&key, std::os::unix::fs::PermissionsExt::from_mode(0o600)).unwrap();
+    let config = dir.join("fly.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[perception.image_encoder]\nmodel = \"{}\"\n\
+             [geometry.model]\nbackend = \"tract\"\n\
+             [geometry.model.tract]\nmodel = \"{}\"\nwidth = 64\nheight = 48\n\
+             [link]\nmode = \"reposition\"\nheartbeat_timeout_s = 3.0\n\
+             [link.signing]\nkey_file = \"{}\"\nrequire = true\n",
+            encoder.display(),
+            vggt.display(),
+            key.display()
+        ),
+    )
+    .unwrap();
+    let (lat, lon) = first_fix_e7(&replay);
+    let key_hex = hex(&KEY);
+    let (peer, port) = spawn_peer(&[
+        "--key-hex",
+        &key_hex,
+        "--silence-after",
+        "1000000",
+        "--duration-s",
+        "120",
+        "--idle-exit-s",
+        "3",
+        "--lat-e7",
+        &lat,
+        "--lon-e7",
+        &lon,
+    ]);
+    let out_dir = dir.join("out");
+    let out = common::halo(&[
+        "fly",
+        "--config",
+        config.to_str().unwrap(),
+        "--plan",
+        replay.join("area.plan").to_str().unwrap(),
+        "--mavlink",
+        &format!("udpout:127.0.0.1:{port}"),
+        "--task",
+        "find a blue car",
+        "--replay",
+        replay.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let peer = report(peer);
+    check_signing(&peer);
+    let result: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("result.json")).unwrap())
+            .unwrap();
+    let f = &result["frames"];
+    assert_eq!(f["taken"].as_u64().unwrap() as usize, frames, "{result}");
+    assert!(f["perceived"].as_u64().unwrap() >= 10, "{result}");
+    assert!(f["reconstructed"].as_u64().unwrap() >= 10, "{result}");
+    assert!(f["fused"].as_u64().unwrap() >= 10, "{result}");
+    // The task under way when the replay ended is reported with its reason.
+    let tasks = result["tasks"].as_array().unwrap();
+    assert_eq!(tasks.len(), 1, "{result}");
+    assert_eq!(tasks[0]["text"], "find a blue car", "{result}");
+    assert!(result["explored_m2"].as_f64().unwrap() > 0.0, "{result}");
+    assert!(
+        result["geometry"]["batches"].as_u64().unwrap() >= 2,
+        "{result}"
+    );
+    assert_eq!(result["stop_reason"], "replay ended", "{result}");
+    let link = &result["link"];
+    assert_eq!(link["inbound"]["bad_signatures"], 0, "{link}");
+    assert!(link["link"]["hops_acked"].as_u64().unwrap() >= 1, "{link}");
+    let repositions = peer["repositions"].as_array().unwrap();
+    assert!(!repositions.is_empty(), "{peer}");
+    for r in repositions {
+        assert!(near_origin(&r[0], &r[1]), "{r}");
+    }
+    let names: Vec<String> = result["deadlines"]["tasks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["name"].as_str().unwrap().to_owned())
+        .collect();
+    for task in ["camera", "perceive", "reconstruct", "fuse", "link"] {
+        assert!(names.iter().any(|n| n == task), "{names:?}");
+    }
+    let plan = std::fs::read_to_string(out_dir.join("route.plan")).unwrap();
+    halo_tasks::link::Plan::parse(&plan, Path::new("route.plan")).unwrap();
+    assert!(out_dir.join("route.geojson").is_file());
+}

@@ -18,14 +18,14 @@ pub(crate) fn isometry(a: &Affine3A) -> Isometry3<f64> {
     )
 }
 
-pub(crate) fn mat4(iso: &Isometry3<f64>) -> Mat4 {
-    let m = iso.to_homogeneous().cast::<f32>();
-    Mat4::from_cols_slice(m.as_slice())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn mat4(iso: &Isometry3<f64>) -> Mat4 {
+        let m = iso.to_homogeneous().cast::<f32>();
+        Mat4::from_cols_slice(m.as_slice())
+    }
 
     #[test]
     fn affine_to_isometry_and_back() {

@@ -2,6 +2,7 @@
 
 mod config_cmd;
 mod experiment_cmd;
+mod fly_cmd;
 pub mod logging;
 mod missions;
 mod recon_cmd;
@@ -41,6 +42,9 @@ pub enum Command {
     /// The reconstruction experiment (the paper's Table I): fly a survey, reconstruct it
     /// with F3DR submaps in a GPS-scaled pose graph, score it against the truth.
     Recon(Box<recon_cmd::ReconArgs>),
+    /// Fly a mission through an autopilot over MAVLink on the real clock, from a replayed
+    /// image sequence (`--replay`, e.g. one `halo sim --save-replay` wrote).
+    Fly(Box<fly_cmd::FlyArgs>),
     /// The paper's experiments over every planner (`halo experiment table2`).
     #[command(subcommand)]
     Experiment(experiment_cmd::ExperimentCommand),
@@ -85,6 +89,7 @@ pub fn run(command: Command) -> anyhow::Result<ExitCode> {
         Command::Runtime(RuntimeCommand::Demo(args)) => runtime_cmd::demo(&args),
         Command::Sim(args) => sim_cmd::run(&args),
         Command::Recon(args) => recon_cmd::run(&args),
+        Command::Fly(args) => fly_cmd::run(&args),
         Command::Experiment(command) => experiment_cmd::run(&command),
     }
 }

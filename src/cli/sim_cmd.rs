@@ -87,6 +87,10 @@ pub struct RunArgs {
     /// Mode, signing and failsafe come from the [link] config.
     #[arg(long)]
     pub mavlink: Option<String>,
+    /// Save the camera's frames and GPS fixes here (with the world's fence as area.plan),
+    /// for `halo fly --replay DIR --plan DIR/area.plan`.
+    #[arg(long)]
+    pub save_replay: Option<PathBuf>,
 }
 
 /// Where a mission's MCAP log goes (None with --no-record).
@@ -118,7 +122,7 @@ fn record_path(
 
 /// SIGINT / SIGTERM end the mission in order (maps, deadline report and log finished); a
 /// second one exits at once.
-fn interrupt_flag() -> Arc<AtomicBool> {
+pub(super) fn interrupt_flag() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
     let handler_flag = Arc::clone(&flag);
     let installed = ctrlc::set_handler(move || {
@@ -258,6 +262,13 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
             record,
             interrupt: Some(Arc::clone(&interrupt)),
             mavlink: args.mavlink.clone(),
+            save_replay: args.save_replay.as_ref().map(|d| {
+                if missions.len() > 1 {
+                    d.join(&m.name)
+                } else {
+                    d.clone()
+                }
+            }),
         };
         eprintln!(
             "mission {}: world {} seed {}, planner {}",

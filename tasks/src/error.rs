@@ -26,6 +26,11 @@ pub enum Error {
     Geometry(String),
     #[error(transparent)]
     Wire(#[from] halo_wire::WireError),
+    #[error(transparent)]
+    Runtime(#[from] halo_runtime::RuntimeError),
+    /// A replayed sequence (`halo fly --replay`) is missing, malformed or unreadable.
+    #[error("replay: {0}")]
+    Replay(String),
     #[error("flight recorder {path}: {reason}")]
     Record { path: PathBuf, reason: String },
     #[error("{path}: {source}")]

@@ -31,6 +31,9 @@ def main():
     ap.add_argument("--silence-s", type=float, default=2.5)
     ap.add_argument("--duration-s", type=float, default=20.0)
     ap.add_argument("--idle-exit-s", type=float, default=1.5)
+    # Where the vehicle says it is (GLOBAL_POSITION_INT), degrees * 1e7.
+    ap.add_argument("--lat-e7", type=int, default=399637000)
+    ap.add_argument("--lon-e7", type=int, default=-751566000)
     args = ap.parse_args()
 
     conn = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=1, source_component=1)
@@ -79,7 +82,7 @@ def main():
             last_heartbeat_sent = now
         if last_from_halo is not None and now - last_position_sent >= 0.5:
             conn.mav.global_position_int_send(
-                int((now - start) * 1000), 399637000, -751566000, 50000, 40000, 0, 0, 0, 0
+                int((now - start) * 1000), args.lat_e7, args.lon_e7, 50000, 40000, 0, 0, 0, 0
             )
             last_position_sent = now
         if last_from_halo is not None and now - last_from_halo > args.idle_exit_s:

@@ -10,6 +10,7 @@ use halo_tasks::link::FlightLink;
 use halo_tasks::perception::PatchFeatures;
 
 use super::record::MissionRecorder;
+use super::replay::SequenceWriter;
 use super::state::{CapturedFrame, MissionState, Observation};
 use crate::SimError;
 use crate::image_encoder::SimImageEncoder;
@@ -35,6 +36,8 @@ pub struct Hooks {
     pub recorder: Arc<Mutex<Option<MissionRecorder>>>,
     pub interrupt: Option<Arc<AtomicBool>>,
     pub link: Arc<Mutex<Option<FlightLink>>>,
+    /// `--save-replay`: the camera task writes each frame and its fix.
+    pub replay: Arc<Mutex<Option<SequenceWriter>>>,
 }
 
 /// The first error any task hit; the run stops on it.
@@ -92,6 +95,7 @@ pub fn build(
         recorder,
         interrupt,
         link,
+        replay,
     } = hooks;
     let rt = &config.runtime;
     let t = &rt.tasks;
@@ -134,6 +138,13 @@ pub fn build(
                     }
                     let (world_from_camera_estimate, gps_fix) =
                         s.estimated_world_from_camera(ctx.release_ns());
+                    if let Some(writer) = replay
+                        .lock()
+                        .unwrap_or_else(std::sync::PoisonError::into_inner)
+                        .as_mut()
+                    {
+                        writer.write(&frame, gps_fix.as_ref())?;
+                    }
                     let captured = CapturedFrame {
                         frame: Arc::new(frame.clone()),
                         world_from_camera_estimate,
@@ -346,7 +357,7 @@ pub fn build(
                 }
                 let s = lock(&state);
                 let odometry = s.vehicle.odometry();
-                let region = s.planner.target().map(|r| {
+                let region = s.core.planner.target().map(|r| {
                     let kind = match r.kind {
                         halo_tasks::planning::RegionKind::Explore => "explore",
                         halo_tasks::planning::RegionKind::Exploit => "exploit",
@@ -356,11 +367,11 @@ pub fn build(
                 progress(&Progress {
                     sim_time_s: ctx.release_ns() as f64 * 1e-9,
                     distance_m: odometry.distance_travelled_m,
-                    explored_m2: s.map.known_area_m2(),
+                    explored_m2: s.core.map.known_area_m2(),
                     task: s.task.as_ref().map(|t| t.text.clone()),
                     region,
                     route_len: s.route.len(),
-                    frontier_clusters: s.frontiers.clusters().len(),
+                    frontier_clusters: s.core.frontiers.clusters().len(),
                 });
             },
         )?;

@@ -5,6 +5,7 @@ mod geo;
 mod graph;
 mod learned;
 mod record;
+mod replay;
 mod result;
 mod snapshot;
 mod state;
@@ -14,9 +15,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 
-use halo_kernels::{Backend, Capacity, GridGeometry, Kernels};
+use halo_kernels::{Capacity, GridGeometry, Kernels};
 use halo_runtime::{DeadlineReport, RealClock, Stopwatch, VirtualScheduler};
-use halo_tasks::config::{HaloConfig, KernelBackend};
+use halo_tasks::config::HaloConfig;
 use halo_tasks::link::{FlightLink, GraphRules, WaypointGraph};
 use halo_tasks::mapping::SemanticMap;
 use halo_tasks::perception::TextEncoder;
@@ -48,6 +49,9 @@ pub struct RunOptions {
     /// Also send the mission's hops to an autopilot at this MAVLink URL (e.g. a PX4 or
     /// ArduPilot SITL); the run is then paced to the wall clock.
     pub mavlink: Option<String>,
+    /// Save the camera's frames and GPS fixes here, with the world's fence as `area.plan`:
+    /// a sequence `halo fly --replay` plays back.
+    pub save_replay: Option<PathBuf>,
 }
 
 impl std::fmt::Debug for RunOptions {
@@ -57,15 +61,8 @@ impl std::fmt::Debug for RunOptions {
             .field("mission_name", &self.mission_name)
             .field("record", &self.record)
             .field("mavlink", &self.mavlink)
+            .field("save_replay", &self.save_replay)
             .finish_non_exhaustive()
-    }
-}
-
-fn backend(config: KernelBackend) -> Backend {
-    match config {
-        KernelBackend::Auto => Backend::Auto,
-        KernelBackend::Gpu => Backend::Gpu,
-        KernelBackend::Cpu => Backend::Cpu,
     }
 }
 
@@ -108,7 +105,7 @@ pub fn run_mission(
         grid_cells: geometry.cell_count(),
         touched: 8192,
     };
-    let kernels = Kernels::new(backend(config.mapping.backend), capacity)?;
+    let kernels = Kernels::new(config.mapping.backend.backend(), capacity)?;
     let kernel_backend = kernels
         .adapter_name()
         .map_or("cpu".to_owned(), |a| format!("gpu ({a})"));
@@ -171,6 +168,11 @@ pub fn run_mission(
         None => None,
     };
     let flight_link = Arc::new(Mutex::new(flight_link));
+    let replay = match &options.save_replay {
+        Some(dir) => Some(replay::start(dir, config, &state.world)?),
+        None => None,
+    };
+    let replay = Arc::new(Mutex::new(replay));
     let state = Arc::new(Mutex::new(state));
     let errors = Arc::new(Mutex::new(None));
     let progress = options
@@ -182,6 +184,7 @@ pub fn run_mission(
         recorder: Arc::clone(&recorder),
         interrupt: options.interrupt.clone(),
         link: Arc::clone(&flight_link),
+        replay: Arc::clone(&replay),
     };
     let graph = graph::build(config, &state, encoder, &errors, hooks)?;
     let mut scheduler = VirtualScheduler::new(graph, config.runtime.virtual_cores as usize);
@@ -216,6 +219,13 @@ pub fn run_mission(
                 })
         })
         .transpose()?;
+    if let Some(mut writer) = replay
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .take()
+    {
+        writer.finish()?;
+    }
     if let Some(e) = error {
         return Err(e);
     }
@@ -233,9 +243,9 @@ pub fn run_mission(
             && tasks.iter().all(|t| t.success),
         mean_cr,
         travelled_m: s.vehicle.odometry().distance_travelled_m,
-        explored_m2: s.map.known_area_m2(),
-        feature_bytes_per_m2: s.map.feature_bytes_per_m2(),
-        frames_fused: s.frames_fused,
+        explored_m2: s.core.map.known_area_m2(),
+        feature_bytes_per_m2: s.core.map.feature_bytes_per_m2(),
+        frames_fused: s.core.frames_fused,
         gps_fixes_rejected: s.gps_rejected(),
         tasks,
         sim_time_s,

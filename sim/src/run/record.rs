@@ -174,7 +174,7 @@ impl MissionRecorder {
     }
 
     fn maps(&mut self, s: &MissionState, now_ns: u64) -> Result<(), SimError> {
-        let g = *s.map.geometry();
+        let g = *s.core.map.geometry();
         let t = self.epoch_ns + now_ns;
         let layout = |field, cell_type| GridLayout {
             frame_id: WORLD,
@@ -187,12 +187,13 @@ impl MissionRecorder {
         let mut known = Vec::with_capacity(g.cell_count());
         for iy in 0..g.height {
             for ix in 0..g.width {
-                known.push(u8::from(s.map.is_known(ix, iy)));
+                known.push(u8::from(s.core.map.is_known(ix, iy)));
             }
         }
         let message = foxglove::grid(t, &layout("known", CellType::Uint8), &known);
         self.write(topics::KNOWN, Schema::Grid, now_ns, &message)?;
         let relevancy: Vec<u8> = s
+            .core
             .relevancy
             .values()
             .iter()

@@ -12,7 +12,7 @@ pub fn render_snapshot(s: &MissionState) -> RgbImage {
     let texel = world.texel_m();
     let origin = world.bounds().min;
     let mut img = RgbImage::new(w as u32, h as u32);
-    let map = &s.map;
+    let map = &s.core.map;
     let to_pixel = |p: [f32; 2]| -> Option<(u32, u32)> {
         let i = ((p[0] - origin.x) / texel).floor();
         let j = ((p[1] - origin.y) / texel).floor();
@@ -27,7 +27,7 @@ pub fn render_snapshot(s: &MissionState) -> RgbImage {
             let y = origin.y + (j as f32 + 0.5) * texel;
             let rgb = match map.cell_of(x, y) {
                 Some((cx, cy)) if map.is_known(cx, cy) => {
-                    let r = s.relevancy.at(cx, cy).clamp(0.0, 1.0);
+                    let r = s.core.relevancy.at(cx, cy).clamp(0.0, 1.0);
                     let heat = [255.0, 40.0, 0.0];
                     let mut out = [0.0; 3];
                     for c in 0..3 {
@@ -45,14 +45,14 @@ pub fn render_snapshot(s: &MissionState) -> RgbImage {
         }
     }
     let cell_px = (map.geometry().cell_size / texel).round().max(1.0) as u32;
-    for cluster in s.frontiers.clusters() {
+    for cluster in s.core.frontiers.clusters() {
         for &(cx, cy) in &cluster.cells {
             if let Some((px, py)) = to_pixel(map.cell_centre(cx, cy)) {
                 fill_square(&mut img, px, py, cell_px / 2, [255, 0, 255]);
             }
         }
     }
-    if let Some(region) = s.planner.target() {
+    if let Some(region) = s.core.planner.target() {
         let half = s.config.planner.region_size_m as f32 / 2.0;
         let c = region.centre_m;
         let corners = [

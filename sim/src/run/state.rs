@@ -5,19 +5,18 @@
 use std::sync::Arc;
 
 use glam::{Affine3A, DVec3, Mat4, Vec2};
-use halo_kernels::{CellBox, DepthFrame, FeatureMap, Intrinsics as KernelIntrinsics, Kernels};
+use halo_kernels::{DepthFrame, Intrinsics as KernelIntrinsics, Kernels};
 use halo_tasks::config::{GeometrySource, HaloConfig};
 use halo_tasks::geometry::MetricFrame;
-use halo_tasks::mapping::{FrontierMap, RelevancyGrid, SemanticMap};
-use halo_tasks::mission::{Termination, TerminationInput, termination_for};
+use halo_tasks::mapping::SemanticMap;
+use halo_tasks::mission::{MapCore, Termination, TerminationInput, VehicleView, termination_for};
 use halo_tasks::perception::{PatchFeatures, TextEncoder};
-use halo_tasks::planning::{LocalPlan, Planner, PlannerInput};
+use halo_tasks::planning::{LocalPlan, Planner};
 
 use super::learned::{LearnedGeometry, Reconstructed};
 use super::result::{TaskResult, competitive_ratio};
 use super::track::PoseEstimator;
 use crate::camera::{Frame, NadirCamera};
-use crate::conversions::mat4;
 use crate::world::World;
 use crate::{GpsFix, GpsSensor, Imu, SimError, Vehicle};
 
@@ -65,19 +64,12 @@ pub struct MissionState {
     gps: GpsSensor,
     imu: Imu,
     pose: PoseEstimator,
-    pub kernels: Kernels,
-    pub map: SemanticMap,
-    pub relevancy: RelevancyGrid,
-    pub frontiers: FrontierMap,
-    pub planner: Box<dyn Planner>,
+    /// The map, relevancy, frontiers and planner, shared with `halo fly`.
+    pub core: MapCore,
     text: std::sync::Arc<dyn TextEncoder>,
     pub task: Option<ActiveTask>,
     pub results: Vec<TaskResult>,
-    /// Boxes fused since frontiers / relevancy last ran.
-    pub pending_frontier_box: CellBox,
-    pub pending_relevance_box: CellBox,
     last_frame_at: Option<Vec2>,
-    pub frames_fused: u64,
     pub route: Vec<[f32; 2]>,
     pub trajectory: Vec<[f32; 2]>,
     pub finished: Option<String>,
@@ -94,7 +86,7 @@ impl std::fmt::Debug for MissionState {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("MissionState")
             .field("task", &self.task)
-            .field("frames_fused", &self.frames_fused)
+            .field("frames_fused", &self.core.frames_fused)
             .field("finished", &self.finished)
             .finish_non_exhaustive()
     }
@@ -113,28 +105,7 @@ impl MissionState {
         text: std::sync::Arc<dyn TextEncoder>,
     ) -> Result<Self, SimError> {
         let seed = config.sim.seed;
-        let negatives: Vec<&str> = config
-            .perception
-            .relevancy
-            .negatives
-            .iter()
-            .map(String::as_str)
-            .collect();
-        let negatives = text.embed_all(&negatives)?.concat();
-        let relevancy = RelevancyGrid::new(
-            &map,
-            negatives,
-            config.perception.relevancy.temperature as f32,
-        );
-        let f = &config.mapping.frontier;
-        let params = halo_tasks::mapping::FrontierParams {
-            min_cluster_cells: f.min_cluster_cells as usize,
-            split_radius_m: f.split_radius_m as f32,
-            search_inflate_cells: f.search_inflate_cells,
-            clear_radius_m: f.clear_radius_m as f32,
-        };
-        let g = *map.geometry();
-        let frontiers = FrontierMap::new(params, [g.origin_x, g.origin_y], g.cell_size);
+        let core = MapCore::new(&config, kernels, map, planner, text.as_ref())?;
         let odometry = vehicle.odometry();
         let learned = match config.mapping.geometry {
             GeometrySource::Truth => None,
@@ -151,18 +122,11 @@ impl MissionState {
             world,
             camera,
             vehicle,
-            kernels,
-            map,
-            relevancy,
-            frontiers,
-            planner,
+            core,
             text,
             task: None,
             results: Vec::new(),
-            pending_frontier_box: CellBox::EMPTY,
-            pending_relevance_box: CellBox::EMPTY,
             last_frame_at: None,
-            frames_fused: 0,
             route: Vec::new(),
             trajectory: vec![odometry.position_in_world.truncate().as_vec2().to_array()],
             finished: None,
@@ -214,9 +178,7 @@ impl MissionState {
             0.0
         };
         let embedding = self.text.embed(&task.text)?;
-        self.relevancy
-            .set_task(&mut self.kernels, &self.map, embedding)?;
-        self.planner.reset();
+        self.core.set_task(embedding)?;
         self.route.clear();
         self.vehicle.set_waypoints(&[]);
         self.task = Some(ActiveTask {
@@ -251,7 +213,7 @@ impl MissionState {
             sim_time_s: (now_ns - task.started_ns) as f64 * 1e-9,
             start_m: task.start_m,
             end_m: here.position_in_world.truncate().to_array(),
-            explored_m2: self.map.known_area_m2(),
+            explored_m2: self.core.map.known_area_m2(),
         };
         tracing::info!(
             success,
@@ -330,9 +292,8 @@ impl MissionState {
     pub fn fuse(&mut self, observation: &Observation) -> Result<(), SimError> {
         let frame = &observation.captured.frame;
         let i = self.camera.intrinsics;
-        let f = &observation.features;
-        // The simulator's and the reconstructor's pixel (u, v) has its centre at (u, v); the
-        // kernels' at (u + 0.5, v + 0.5).
+        // The simulator's pixel (u, v) has its centre at (u, v); the kernels' at
+        // (u + 0.5, v + 0.5).
         let depth = match &observation.geometry {
             None => DepthFrame {
                 depth: &frame.depth_m,
@@ -347,59 +308,23 @@ impl MissionState {
                 world_from_camera: Mat4::from(observation.captured.world_from_camera_estimate),
                 max_range: self.camera.max_range_m,
             },
-            Some(m) => DepthFrame {
-                depth: &m.depth_m,
-                width: m.width,
-                height: m.height,
-                intrinsics: KernelIntrinsics {
-                    fx: m.intrinsics.fx,
-                    fy: m.intrinsics.fy,
-                    cx: m.intrinsics.cx + 0.5,
-                    cy: m.intrinsics.cy + 0.5,
-                },
-                world_from_camera: mat4(&m.world_from_camera),
-                max_range: self.camera.max_range_m,
-            },
+            Some(m) => m.depth_frame(self.camera.max_range_m),
         };
-        let features = FeatureMap {
-            data: &f.data,
-            patches_x: f.cols as u32,
-            patches_y: f.rows as u32,
-            dim: f.dim as u32,
-            patch_w: f.patch_px,
-            patch_h: f.patch_px,
-        };
-        let update = self.map.fuse(&mut self.kernels, &depth, &features)?;
-        self.frames_fused += 1;
-        self.pending_frontier_box.merge(&update.update_box);
-        self.pending_relevance_box.merge(&update.update_box);
-        Ok(())
+        Ok(self.core.fuse(&depth, &observation.features)?)
     }
 
     /// Frontiers: re-detect inside what changed, then drop those under the vehicle.
     pub fn update_frontiers(&mut self) {
-        let update_box = std::mem::take(&mut self.pending_frontier_box);
-        if !update_box.is_empty() {
-            self.frontiers.update(&self.map, update_box);
-        }
-        self.frontiers.clear_near(self.vehicle_m());
+        let here = self.vehicle_m();
+        self.core.update_frontiers(here);
     }
 
     /// Relevance: rescore what changed; relevancy termination looks at it.
     pub fn update_relevance(&mut self, now_ns: u64) -> Result<(), SimError> {
-        let region = std::mem::take(&mut self.pending_relevance_box);
-        if region.is_empty() {
-            return Ok(());
+        match self.core.update_relevance()? {
+            Some(max_in_view) => self.check_termination(Some(max_in_view), now_ns),
+            None => Ok(()),
         }
-        self.relevancy
-            .update(&mut self.kernels, &self.map, &region)?;
-        let mut max_in_view = 0.0f32;
-        for iy in region.min_y..=region.max_y {
-            for ix in region.min_x..=region.max_x {
-                max_in_view = max_in_view.max(self.relevancy.at(ix, iy));
-            }
-        }
-        self.check_termination(Some(max_in_view), now_ns)
     }
 
     fn check_termination(&mut self, in_view: Option<f32>, now_ns: u64) -> Result<(), SimError> {
@@ -418,26 +343,32 @@ impl MissionState {
         Ok(())
     }
 
+    fn vehicle_view(&self) -> VehicleView {
+        VehicleView {
+            position_m: self.vehicle_m(),
+            route_done: self.vehicle.route_done(),
+        }
+    }
+
     pub fn plan_global(&mut self) -> Result<(), SimError> {
-        if self.task.is_none() || self.map.known_cells() == 0 {
+        if self.task.is_none() {
             return Ok(());
         }
-        let input = planner_input(&self.map, &self.relevancy, &self.frontiers, &self.vehicle);
-        Ok(self.planner.plan_global(&input)?)
+        let vehicle = self.vehicle_view();
+        Ok(self.core.plan_global(vehicle)?)
     }
 
     pub fn plan_local(&mut self, now_ns: u64) -> Result<(), SimError> {
-        if self.task.is_some() && self.map.known_cells() == 0 && self.learned.is_some() {
+        if self.task.is_some() && self.core.map.known_cells() == 0 && self.learned.is_some() {
             self.bootstrap_leg();
         }
-        if self.task.is_none() || self.map.known_cells() == 0 {
+        if self.task.is_none() {
             return Ok(());
         }
-        let input = planner_input(&self.map, &self.relevancy, &self.frontiers, &self.vehicle);
-        let plan = self.planner.plan_local(&input)?;
-        match plan {
-            LocalPlan::Keep => {}
-            LocalPlan::Route(route) => {
+        let vehicle = self.vehicle_view();
+        match self.core.plan_local(vehicle)? {
+            None | Some(LocalPlan::Keep) => {}
+            Some(LocalPlan::Route(route)) => {
                 let waypoints: Vec<Vec2> = route
                     .waypoints_m
                     .iter()
@@ -446,7 +377,7 @@ impl MissionState {
                 self.vehicle.set_waypoints(&waypoints);
                 self.route = route.waypoints_m;
             }
-            LocalPlan::Exhausted(reason) => {
+            Some(LocalPlan::Exhausted(reason)) => {
                 self.end_task(false, &format!("exhausted: {reason}"), now_ns)?
             }
         }
@@ -496,26 +427,5 @@ impl MissionState {
 
     pub fn position(&self) -> DVec3 {
         self.vehicle.odometry().position_in_world
-    }
-}
-
-/// What the planner sees, borrowed field by field so the planner itself stays mutable.
-fn planner_input<'a>(
-    map: &'a SemanticMap,
-    relevancy: &'a RelevancyGrid,
-    frontiers: &'a FrontierMap,
-    vehicle: &Vehicle,
-) -> PlannerInput<'a> {
-    PlannerInput {
-        map,
-        relevancy,
-        frontiers: frontiers.clusters(),
-        vehicle_m: vehicle
-            .odometry()
-            .position_in_world
-            .truncate()
-            .as_vec2()
-            .to_array(),
-        route_done: vehicle.route_done(),
     }
 }

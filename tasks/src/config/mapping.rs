@@ -30,6 +30,16 @@ pub enum KernelBackend {
     Cpu,
 }
 
+impl KernelBackend {
+    pub fn backend(self) -> halo_kernels::Backend {
+        match self {
+            Self::Auto => halo_kernels::Backend::Auto,
+            Self::Gpu => halo_kernels::Backend::Gpu,
+            Self::Cpu => halo_kernels::Backend::Cpu,
+        }
+    }
+}
+
 /// The 2-D known grid, feature grid and frontier detection (HALO's defaults).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -3,12 +3,15 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use super::check::{Checker, Validate};
+use super::image_encoder::ImageEncoderConfig;
 
 /// The language and vision models, and how their similarities become relevancy.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PerceptionConfig {
     pub text_encoder: TextEncoderConfig,
+    /// The onboard image encoder `halo fly` runs (the simulator models its own).
+    pub image_encoder: ImageEncoderConfig,
     /// Square encoder patch in pixels: features are constant over a patch.
     pub patch_px: u32,
     /// Dimension of the shared text/image feature space (384 for MiniLM, 1152 for SigLIP).
@@ -22,6 +25,7 @@ impl Default for PerceptionConfig {
     fn default() -> Self {
         Self {
             text_encoder: TextEncoderConfig::default(),
+            image_encoder: ImageEncoderConfig::default(),
             patch_px: 16,
             feature_dim: 384,
             relevancy: RelevancyConfig::default(),
@@ -33,6 +37,17 @@ impl Default for PerceptionConfig {
 impl Validate for PerceptionConfig {
     fn validate(&self, check: &mut Checker) {
         check.section("text_encoder", &self.text_encoder);
+        check.section("image_encoder", &self.image_encoder);
+        let e = &self.image_encoder;
+        if !(e.width.is_multiple_of(self.patch_px) && e.height.is_multiple_of(self.patch_px)) {
+            check.fail(
+                "image_encoder",
+                format!(
+                    "expected a size in whole patches of patch_px = {}, got {}x{}",
+                    self.patch_px, e.width, e.height
+                ),
+            );
+        }
         check.at_least_one("patch_px", u64::from(self.patch_px), "pixels");
         check.at_least_one("feature_dim", u64::from(self.feature_dim), "channels");
         check.section("relevancy", &self.relevancy);

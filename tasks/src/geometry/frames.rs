@@ -31,6 +31,27 @@ pub struct MetricFrame {
     pub world_from_camera: Isometry3<f64>,
 }
 
+impl MetricFrame {
+    /// The frame as the map kernels take it. The reconstructor's pixel (u, v) has its
+    /// centre at (u, v); the kernels' at (u + 0.5, v + 0.5).
+    pub fn depth_frame(&self, max_range_m: f32) -> halo_kernels::DepthFrame<'_> {
+        let m = self.world_from_camera.to_homogeneous().cast::<f32>();
+        halo_kernels::DepthFrame {
+            depth: &self.depth_m,
+            width: self.width,
+            height: self.height,
+            intrinsics: halo_kernels::Intrinsics {
+                fx: self.intrinsics.fx,
+                fy: self.intrinsics.fy,
+                cx: self.intrinsics.cx + 0.5,
+                cy: self.intrinsics.cy + 0.5,
+            },
+            world_from_camera: glam::Mat4::from_cols_slice(m.as_slice()),
+            max_range: max_range_m,
+        }
+    }
+}
+
 /// The network's `first_from_camera` as an isometry, after checking it is one.
 pub fn isometry_of(rec: &FrameReconstruction, what: &str) -> Result<Isometry3<f64>, Error> {
     let m = Matrix4::from_fn(|r, c| f64::from(rec.first_from_camera[r][c]));

@@ -1,6 +1,9 @@
 //! Missions: tasks in language revealed one at a time, and when a task counts as done.
 
+mod core;
 mod termination;
+
+pub use core::{MapCore, VehicleView};
 
 pub use termination::{
     OracleTermination, RelevancyTermination, Termination, TerminationInput, termination_for,

@@ -16,7 +16,9 @@ mod model_file;
 mod resample;
 mod runtime;
 mod text;
-#[cfg(test)]
+#[cfg(any(test, feature = "fixtures"))]
+mod tiny_encoder;
+#[cfg(any(test, feature = "fixtures"))]
 mod tiny_vggt;
 mod tract_f3dr;
 mod tract_image;
@@ -30,4 +32,10 @@ pub use model_file::{FETCH_HINT, check_model_file, sha256_file};
 pub use text::{TextEncoder, cosine, l2_normalize};
 pub use tract_f3dr::TractF3dr;
 pub use tract_image::{TractImageEncoder, TractImageEncoderOptions};
+/// Tiny ONNX models with the real models' inputs and outputs, for tests of whole pipelines.
+#[cfg(any(test, feature = "fixtures"))]
+pub mod fixtures {
+    pub use super::tiny_encoder::tiny_image_encoder_onnx;
+    pub use super::tiny_vggt::tiny_vggt_onnx;
+}
 pub use vggt_pose::{POSE_ENCODING_LEN, decode_pose_encoding};

@@ -18,7 +18,7 @@ use tract_onnx::pb::{
 pub const FOV_H: f32 = 0.9;
 pub const FOV_W: f32 = 1.1;
 
-fn floats(name: &str, dims: &[i64], values: &[f32]) -> TensorProto {
+pub(super) fn floats(name: &str, dims: &[i64], values: &[f32]) -> TensorProto {
     TensorProto {
         name: name.to_owned(),
         dims: dims.to_vec(),
@@ -28,7 +28,7 @@ fn floats(name: &str, dims: &[i64], values: &[f32]) -> TensorProto {
     }
 }
 
-fn ints(name: &str, values: &[i64]) -> TensorProto {
+pub(super) fn ints(name: &str, values: &[i64]) -> TensorProto {
     TensorProto {
         name: name.to_owned(),
         dims: vec![values.len() as i64],
@@ -38,7 +38,7 @@ fn ints(name: &str, values: &[i64]) -> TensorProto {
     }
 }
 
-fn ints_attribute(name: &str, values: &[i64]) -> AttributeProto {
+pub(super) fn ints_attribute(name: &str, values: &[i64]) -> AttributeProto {
     AttributeProto {
         name: name.to_owned(),
         r#type: AttributeType::Ints as i32,
@@ -47,7 +47,7 @@ fn ints_attribute(name: &str, values: &[i64]) -> AttributeProto {
     }
 }
 
-fn int_attribute(name: &str, value: i64) -> AttributeProto {
+pub(super) fn int_attribute(name: &str, value: i64) -> AttributeProto {
     AttributeProto {
         name: name.to_owned(),
         r#type: AttributeType::Int as i32,
@@ -56,7 +56,12 @@ fn int_attribute(name: &str, value: i64) -> AttributeProto {
     }
 }
 
-fn node(op: &str, inputs: &[&str], output: &str, attribute: Vec<AttributeProto>) -> NodeProto {
+pub(super) fn node(
+    op: &str,
+    inputs: &[&str],
+    output: &str,
+    attribute: Vec<AttributeProto>,
+) -> NodeProto {
     NodeProto {
         op_type: op.to_owned(),
         name: format!("{op}_{output}"),
@@ -67,7 +72,7 @@ fn node(op: &str, inputs: &[&str], output: &str, attribute: Vec<AttributeProto>)
     }
 }
 
-fn value_info(name: &str, dims: &[Option<i64>]) -> ValueInfoProto {
+pub(super) fn value_info(name: &str, dims: &[Option<i64>]) -> ValueInfoProto {
     let dim = dims
         .iter()
         .map(|d| Dimension {
@@ -160,6 +165,11 @@ pub fn tiny_vggt_onnx(width: u32, height: u32, batch_axis: bool) -> Vec<u8> {
         ],
         ..GraphProto::default()
     };
+    model_bytes(graph)
+}
+
+/// `graph` as an ONNX file's bytes (opset 13).
+pub(super) fn model_bytes(graph: GraphProto) -> Vec<u8> {
     ModelProto {
         ir_version: 8,
         opset_import: vec![OperatorSetIdProto {

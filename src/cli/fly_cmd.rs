@@ -1,0 +1,97 @@
+//! `halo fly`: the onboard task graph on the real clock, over MAVLink to an autopilot.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use anyhow::Context;
+use halo_tasks::config::HaloConfig;
+use halo_tasks::onboard::{FlightOptions, ReplaySource, run_flight};
+use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
+
+use super::sim_cmd::interrupt_flag;
+
+#[derive(Debug, clap::Args)]
+pub struct FlyArgs {
+    /// Config files layered over the built-in defaults (e.g. config/orin.toml).
+    #[arg(long = "config")]
+    pub configs: Vec<PathBuf>,
+    /// QGroundControl .plan: home (the origin), one inclusion fence, exclusion fences and
+    /// waypoints (without waypoints, a grid graph inside the fence).
+    #[arg(long)]
+    pub plan: PathBuf,
+    /// The autopilot: udpout:HOST:PORT, udpin:ADDR:PORT or serial:DEVICE:BAUD (default: the
+    /// config's link.url).
+    #[arg(long)]
+    pub mavlink: Option<String>,
+    /// A task in words; repeat for several, in order (default: the config's mission).
+    #[arg(long)]
+    pub task: Vec<String>,
+    /// Replay a recorded sequence: images.csv, gps.csv and the images they list.
+    #[arg(long)]
+    pub replay: PathBuf,
+    /// Stop after this many seconds at the latest.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Write result.json, route.plan and route.geojson here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
+    let config = HaloConfig::load(&args.configs)?;
+    let source = ReplaySource::open(&args.replay)?;
+    eprintln!(
+        "replay {}: {} frames over {:.1} s",
+        args.replay.display(),
+        source.frame_count(),
+        source.duration_ns() as f64 * 1e-9
+    );
+    let text: Arc<dyn TextEncoder> =
+        Arc::new(MiniLmEncoder::load(&config.perception.text_encoder)?);
+    let interrupt = interrupt_flag();
+    let options = FlightOptions {
+        plan: args.plan.clone(),
+        mavlink: args
+            .mavlink
+            .clone()
+            .unwrap_or_else(|| config.link.url.clone()),
+        tasks: args.task.clone(),
+        duration_s: args.duration,
+        interrupt: Some(Arc::clone(&interrupt)),
+        out_dir: args.out.clone(),
+    };
+    let report = run_flight(&config, text, Box::new(source), options)
+        .with_context(|| format!("halo fly --plan {}", args.plan.display()))?;
+    println!("{}", report.deadlines.table());
+    let f = &report.frames;
+    eprintln!(
+        "{} frames taken, {} gated, {} perceived, {} fused; {:.0} m2 known; {} hops sent, {} acknowledged; stop: {}",
+        f.taken,
+        f.gated,
+        f.perceived,
+        f.fused,
+        report.explored_m2,
+        report.link.link.hops_sent,
+        report.link.link.hops_acked,
+        report.stop_reason
+    );
+    for (k, t) in report.tasks.iter().enumerate() {
+        eprintln!(
+            "task {}: {:?} {} ({})",
+            k + 1,
+            t.text,
+            if t.found { "found" } else { "not found" },
+            t.reason
+        );
+    }
+    if let Some(dir) = &args.out {
+        eprintln!("wrote {}", dir.join("result.json").display());
+    }
+    Ok(if interrupt.load(Ordering::Relaxed) {
+        ExitCode::from(130)
+    } else {
+        ExitCode::SUCCESS
+    })
+}

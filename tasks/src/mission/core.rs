@@ -1,0 +1,169 @@
+//! The onboard loop's shared core: the map, its relevancy and frontiers, and the planner over
+//! them. `halo sim` (simulated sensors) and `halo fly` (a real or replayed camera) feed the
+//! same core, so what is tested in simulation is what flies.
+
+use halo_kernels::{CellBox, DepthFrame, FeatureMap, Kernels};
+
+use crate::Error;
+use crate::config::HaloConfig;
+use crate::mapping::{FrontierMap, FrontierParams, RelevancyGrid, SemanticMap};
+use crate::perception::{PatchFeatures, TextEncoder};
+use crate::planning::{LocalPlan, Planner, PlannerInput};
+
+/// Where the vehicle is, as the planner needs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehicleView {
+    pub position_m: [f32; 2],
+    pub route_done: bool,
+}
+
+pub struct MapCore {
+    pub kernels: Kernels,
+    pub map: SemanticMap,
+    pub relevancy: RelevancyGrid,
+    pub frontiers: FrontierMap,
+    pub planner: Box<dyn Planner>,
+    /// Boxes fused since frontiers / relevancy last ran.
+    pub pending_frontier_box: CellBox,
+    pub pending_relevance_box: CellBox,
+    pub frames_fused: u64,
+}
+
+impl std::fmt::Debug for MapCore {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MapCore")
+            .field("planner", &self.planner.name())
+            .field("frames_fused", &self.frames_fused)
+            .finish_non_exhaustive()
+    }
+}
+
+impl MapCore {
+    /// The relevancy grid is calibrated with the config's negatives, embedded by `text`.
+    pub fn new(
+        config: &HaloConfig,
+        kernels: Kernels,
+        map: SemanticMap,
+        planner: Box<dyn Planner>,
+        text: &dyn TextEncoder,
+    ) -> Result<Self, Error> {
+        let negatives: Vec<&str> = config
+            .perception
+            .relevancy
+            .negatives
+            .iter()
+            .map(String::as_str)
+            .collect();
+        let negatives = text.embed_all(&negatives)?.concat();
+        let relevancy = RelevancyGrid::new(
+            &map,
+            negatives,
+            config.perception.relevancy.temperature as f32,
+        );
+        let f = &config.mapping.frontier;
+        let params = FrontierParams {
+            min_cluster_cells: f.min_cluster_cells as usize,
+            split_radius_m: f.split_radius_m as f32,
+            search_inflate_cells: f.search_inflate_cells,
+            clear_radius_m: f.clear_radius_m as f32,
+        };
+        let g = *map.geometry();
+        let frontiers = FrontierMap::new(params, [g.origin_x, g.origin_y], g.cell_size);
+        Ok(Self {
+            kernels,
+            map,
+            relevancy,
+            frontiers,
+            planner,
+            pending_frontier_box: CellBox::EMPTY,
+            pending_relevance_box: CellBox::EMPTY,
+            frames_fused: 0,
+        })
+    }
+
+    /// A new task: its text embedding rescores the whole map and the planner starts over.
+    pub fn set_task(&mut self, embedding: Vec<f32>) -> Result<(), Error> {
+        self.relevancy
+            .set_task(&mut self.kernels, &self.map, embedding)?;
+        self.planner.reset();
+        Ok(())
+    }
+
+    /// One frame's metric depth and patch features into the map.
+    pub fn fuse(&mut self, depth: &DepthFrame<'_>, f: &PatchFeatures) -> Result<(), Error> {
+        let features = FeatureMap {
+            data: &f.data,
+            patches_x: f.cols as u32,
+            patches_y: f.rows as u32,
+            dim: f.dim as u32,
+            patch_w: f.patch_px,
+            patch_h: f.patch_px,
+        };
+        let update = self.map.fuse(&mut self.kernels, depth, &features)?;
+        self.frames_fused += 1;
+        self.pending_frontier_box.merge(&update.update_box);
+        self.pending_relevance_box.merge(&update.update_box);
+        Ok(())
+    }
+
+    /// Re-detects frontiers inside what changed, then drops those under the vehicle.
+    pub fn update_frontiers(&mut self, vehicle_m: [f32; 2]) {
+        let update_box = std::mem::take(&mut self.pending_frontier_box);
+        if !update_box.is_empty() {
+            self.frontiers.update(&self.map, update_box);
+        }
+        self.frontiers.clear_near(vehicle_m);
+    }
+
+    /// Rescores what changed; the highest relevancy in it (`None`: nothing changed), which
+    /// relevancy termination looks at.
+    pub fn update_relevance(&mut self) -> Result<Option<f32>, Error> {
+        let region = std::mem::take(&mut self.pending_relevance_box);
+        if region.is_empty() {
+            return Ok(None);
+        }
+        self.relevancy
+            .update(&mut self.kernels, &self.map, &region)?;
+        let mut max_in_view = 0.0f32;
+        for iy in region.min_y..=region.max_y {
+            for ix in region.min_x..=region.max_x {
+                max_in_view = max_in_view.max(self.relevancy.at(ix, iy));
+            }
+        }
+        Ok(Some(max_in_view))
+    }
+
+    /// The global planner's region choice; nothing while the map is empty.
+    pub fn plan_global(&mut self, vehicle: VehicleView) -> Result<(), Error> {
+        if self.map.known_cells() == 0 {
+            return Ok(());
+        }
+        let input = planner_input(&self.map, &self.relevancy, &self.frontiers, vehicle);
+        self.planner.plan_global(&input)
+    }
+
+    /// The local planner's route; `None` while the map is empty.
+    pub fn plan_local(&mut self, vehicle: VehicleView) -> Result<Option<LocalPlan>, Error> {
+        if self.map.known_cells() == 0 {
+            return Ok(None);
+        }
+        let input = planner_input(&self.map, &self.relevancy, &self.frontiers, vehicle);
+        self.planner.plan_local(&input).map(Some)
+    }
+}
+
+/// What the planner sees, borrowed field by field so the planner itself stays mutable.
+fn planner_input<'a>(
+    map: &'a SemanticMap,
+    relevancy: &'a RelevancyGrid,
+    frontiers: &'a FrontierMap,
+    vehicle: VehicleView,
+) -> PlannerInput<'a> {
+    PlannerInput {
+        map,
+        relevancy,
+        frontiers: frontiers.clusters(),
+        vehicle_m: vehicle.position_m,
+        route_done: vehicle.route_done,
+    }
+}

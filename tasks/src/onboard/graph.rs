@@ -1,0 +1,340 @@
+//! `halo fly`'s task graph: DESIGN.md's data flow as runtime tasks on the real clock, with
+//! the timing from config; the shared state is locked only for short task bodies.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+
+use halo_runtime::{JobContext, Queue, RealClock, TaskGraph, Trigger};
+
+use super::reconstruct::Reconstruction;
+use super::replay::ImageSource;
+use super::state::{FlightState, GatedFrame};
+use crate::Error;
+use crate::geometry::MetricFrame;
+use crate::link::{FlightLink, Geodetic};
+use crate::perception::{ImageEncoder, PatchFeatures, RgbImage};
+
+/// The first error any task hit; the run stops on it.
+pub type ErrorSlot = Arc<Mutex<Option<Error>>>;
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A panicking task already aborted the run; the state is still the best record of it.
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn keep_error(errors: &ErrorSlot, ctx: &JobContext<'_>, e: Error) {
+    lock(errors).get_or_insert(e);
+    ctx.request_stop("a task failed");
+}
+
+/// Runs `body` on the state; an error is kept and stops the run; a finished mission too.
+fn guarded(
+    state: &Mutex<FlightState>,
+    errors: &ErrorSlot,
+    ctx: &mut JobContext<'_>,
+    body: impl FnOnce(&mut FlightState, &mut JobContext<'_>) -> Result<(), Error>,
+) {
+    let mut s = lock(state);
+    if let Err(e) = body(&mut s, ctx) {
+        keep_error(errors, ctx, e);
+    }
+    if let Some(reason) = &s.finished {
+        ctx.request_stop(reason.clone());
+    }
+}
+
+/// The parts the graph's tasks own besides the shared state.
+pub struct Parts {
+    pub source: Box<dyn ImageSource>,
+    pub encoder: Box<dyn ImageEncoder>,
+    pub reconstruction: Arc<Mutex<Reconstruction>>,
+    pub link: Arc<Mutex<FlightLink>>,
+    pub interrupt: Option<Arc<AtomicBool>>,
+    /// Set once the source has nothing more; the run ends when the pipeline has drained.
+    pub source_done: Arc<AtomicBool>,
+}
+
+/// Resizes `frame` to the encoder's input when they differ, encodes it, and sets the patch
+/// edge to what one feature covers in the frame's own pixels.
+fn encode(
+    encoder: &mut dyn ImageEncoder,
+    size: (u32, u32),
+    gated: &GatedFrame,
+    out: &mut PatchFeatures,
+) -> Result<(), Error> {
+    let f = &gated.frame;
+    let resized;
+    let data: &[u8] = if (f.width, f.height) == size {
+        &f.rgb
+    } else {
+        let image =
+            image::RgbImage::from_raw(f.width, f.height, f.rgb.to_vec()).ok_or_else(|| {
+                Error::Replay(format!("{}: RGB data does not fill the frame", f.label))
+            })?;
+        resized = image::imageops::resize(
+            &image,
+            size.0,
+            size.1,
+            image::imageops::FilterType::Triangle,
+        )
+        .into_raw();
+        &resized
+    };
+    let image = RgbImage {
+        width: size.0,
+        height: size.1,
+        data,
+    };
+    encoder.encode(&image, out)?;
+    out.patch_px = f
+        .width
+        .div_ceil(out.cols.max(1) as u32)
+        .max(f.height.div_ceil(out.rows.max(1) as u32));
+    Ok(())
+}
+
+pub fn build(
+    state: &Arc<Mutex<FlightState>>,
+    errors: &ErrorSlot,
+    parts: Parts,
+) -> Result<TaskGraph, Error> {
+    let Parts {
+        mut source,
+        mut encoder,
+        reconstruction,
+        link,
+        interrupt,
+        source_done,
+    } = parts;
+    let config = lock(state).config.clone();
+    let rt = &config.runtime;
+    let t = &rt.tasks;
+    let mut graph = TaskGraph::new(rt.consecutive_miss_limit, rt.on_consecutive_misses);
+
+    let perceive_trigger = Trigger::new();
+    let reconstruct_trigger = Trigger::new();
+    let fuse_trigger = Trigger::new();
+    let frontier_trigger = Trigger::new();
+    let relevance_trigger = Trigger::new();
+    let local_trigger = Trigger::new();
+    let frames: Queue<Arc<GatedFrame>> =
+        Queue::triggering("frames", &rt.queues.frames, &perceive_trigger);
+    let perceived: Queue<Arc<(GatedFrame, PatchFeatures)>> =
+        Queue::triggering("perceived", &rt.queues.observations, &reconstruct_trigger);
+    let metric: Queue<(MetricFrame, PatchFeatures)> =
+        Queue::triggering("observations", &rt.queues.observations, &fuse_trigger);
+    graph.watch_queue(&frames);
+    graph.watch_queue(&perceived);
+    graph.watch_queue(&metric);
+    let (perceived_watch, metric_watch) = (perceived.clone(), metric.clone());
+
+    // camera: the source's newest frame, through the motion gate.
+    {
+        let (state, errors, frames, done) = (
+            Arc::clone(state),
+            Arc::clone(errors),
+            frames.clone(),
+            Arc::clone(&source_done),
+        );
+        graph.periodic(
+            t.camera.to_spec("camera")?,
+            move |ctx: &mut JobContext<'_>| {
+                let frame = match source.next_frame(ctx.release_ns()) {
+                    Ok(frame) => frame,
+                    Err(e) => return keep_error(&errors, ctx, e),
+                };
+                if source.exhausted() {
+                    done.store(true, Ordering::Relaxed);
+                }
+                let Some(frame) = frame else {
+                    return;
+                };
+                let gated = {
+                    let mut s = lock(&state);
+                    if let Some(fix) = &frame.fix
+                        && s.here_m.is_none()
+                    {
+                        let p = s.enu(fix);
+                        s.set_position([p.x as f32, p.y as f32]);
+                    }
+                    s.gate(frame)
+                };
+                if let Some(gated) = gated {
+                    frames.push(ctx.publish_ns(), Arc::new(gated));
+                }
+            },
+        )?;
+    }
+    // perceive: the image encoder, owned by this task.
+    {
+        let (state, errors, frames, perceived) = (
+            Arc::clone(state),
+            Arc::clone(errors),
+            frames.clone(),
+            perceived.clone(),
+        );
+        let e = &config.perception.image_encoder;
+        let size = (e.width, e.height);
+        graph.event(
+            t.perceive.to_spec("perceive")?,
+            &perceive_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                while let Some(gated) = frames.pop(ctx.start_ns()) {
+                    let mut features = PatchFeatures::default();
+                    if let Err(e) = encode(encoder.as_mut(), size, &gated.value, &mut features) {
+                        return keep_error(&errors, ctx, e);
+                    }
+                    lock(&state).counts.perceived += 1;
+                    let gated = Arc::unwrap_or_clone(gated.value);
+                    perceived.push(ctx.publish_ns(), Arc::new((gated, features)));
+                }
+            },
+        )?;
+    }
+    // reconstruct: the F3DR network, scale, ICP and the pose graph, outside the state lock.
+    {
+        let (state, errors, metric) = (Arc::clone(state), Arc::clone(errors), metric.clone());
+        graph.event(
+            t.reconstruct.to_spec("reconstruct")?,
+            &reconstruct_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                let mut r = lock(&reconstruction);
+                while let Some(item) = perceived.pop(ctx.start_ns()) {
+                    let (gated, features) = Arc::unwrap_or_clone(item.value);
+                    match r.push(&gated, features) {
+                        Ok((ready, _)) => {
+                            lock(&state).counts.reconstructed += ready.len() as u64;
+                            for m in ready {
+                                metric.push(ctx.publish_ns(), m);
+                            }
+                        }
+                        Err(e) => return keep_error(&errors, ctx, e),
+                    }
+                }
+            },
+        )?;
+    }
+    // fuse: metric depth, pose and features into the map.
+    {
+        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let (frontier_trigger, relevance_trigger) =
+            (frontier_trigger.clone(), relevance_trigger.clone());
+        graph.event(
+            t.fuse.to_spec("fuse")?,
+            &fuse_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    while let Some(m) = metric.pop(ctx.start_ns()) {
+                        s.fuse(&m.value.0, &m.value.1)?;
+                    }
+                    frontier_trigger.fire(ctx.publish_ns());
+                    relevance_trigger.fire(ctx.publish_ns());
+                    Ok(())
+                });
+            },
+        )?;
+    }
+    {
+        let (state, errors, local_trigger) =
+            (Arc::clone(state), Arc::clone(errors), local_trigger.clone());
+        graph.event(
+            t.frontiers.to_spec("frontiers")?,
+            &frontier_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    s.update_frontiers();
+                    local_trigger.fire(ctx.publish_ns());
+                    Ok(())
+                });
+            },
+        )?;
+    }
+    {
+        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        graph.event(
+            t.relevance.to_spec("relevance")?,
+            &relevance_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    s.update_relevance(ctx.start_ns())
+                });
+            },
+        )?;
+    }
+    {
+        let (state, errors, local_trigger) =
+            (Arc::clone(state), Arc::clone(errors), local_trigger.clone());
+        graph.periodic(
+            t.global_plan.to_spec("global_plan")?,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    s.plan_global()?;
+                    local_trigger.fire(ctx.publish_ns());
+                    Ok(())
+                });
+            },
+        )?;
+    }
+    {
+        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        graph.event(
+            t.local_plan.to_spec("local_plan")?,
+            &local_trigger,
+            move |ctx: &mut JobContext<'_>| {
+                guarded(&state, &errors, ctx, |s, ctx| s.plan_local(ctx.start_ns()));
+            },
+        )?;
+    }
+    // link: the autopilot's position in, the next hop of the route out.
+    {
+        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let wall = RealClock::new();
+        graph.periodic(t.link.to_spec("link")?, move |ctx: &mut JobContext<'_>| {
+            let mut link = lock(&link);
+            guarded(&state, &errors, ctx, |s, _| {
+                if let Some(p) = link.link().last_position() {
+                    let at = Geodetic {
+                        lat_deg: p.lat_deg,
+                        lon_deg: p.lon_deg,
+                        alt_m: s.frame.origin().alt_m + p.relative_alt_m,
+                    };
+                    let e = s.enu(&at);
+                    s.set_position([e.x as f32, e.y as f32]);
+                }
+                let Some(here) = s.here_m else {
+                    return Ok(());
+                };
+                let target = s.route.first().map(|p| p.map(f64::from));
+                link.step(&wall, here.map(f64::from), target)?;
+                Ok(())
+            });
+        })?;
+    }
+    // monitor: an interrupt, or a drained pipeline after the source's last frame, ends it.
+    {
+        let (frames, perceived, metric) = (frames.clone(), perceived_watch, metric_watch);
+        let mut drained_since: Option<u64> = None;
+        graph.periodic(
+            t.monitor.to_spec("monitor")?,
+            move |ctx: &mut JobContext<'_>| {
+                if interrupt
+                    .as_ref()
+                    .is_some_and(|flag| flag.load(Ordering::Relaxed))
+                {
+                    ctx.request_stop("interrupted");
+                }
+                let idle = frames.is_empty() && perceived.is_empty() && metric.is_empty();
+                if source_done.load(Ordering::Relaxed) && idle {
+                    let since = *drained_since.get_or_insert(ctx.release_ns());
+                    // A few seconds more, for the last batch and the hops it leads to.
+                    if ctx.release_ns() - since >= DRAIN_NS {
+                        ctx.request_stop("replay ended");
+                    }
+                }
+            },
+        )?;
+    }
+    Ok(graph)
+}
+
+const DRAIN_NS: u64 = 5_000_000_000;
