@@ -34,4 +34,10 @@ if [[ ! -d "$peers/mcap" ]]; then
     echo "setup: installing mcap into $peers"
     PIP_ROOT_USER_ACTION=ignore python3 -m pip install --quiet --disable-pip-version-check --target "$peers" "mcap==1.6.0"
 fi
+# mavsdk (MAVSDK's C library in a wheel, no server process), the second vehicle the link
+# tests upload a mission to.
+if [[ ! -d "$peers/mavsdk" ]]; then
+    echo "setup: installing mavsdk into $peers"
+    PIP_ROOT_USER_ACTION=ignore python3 -m pip install --quiet --disable-pip-version-check --target "$peers" "mavsdk==4.1.0"
+fi
 echo "setup: done"

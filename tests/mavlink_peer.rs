@@ -26,15 +26,21 @@ const KEY: [u8; 32] = [0x5A; 32];
 
 /// The peer, with pymavlink from where scripts/setup.sh installs it.
 fn spawn_peer(args: &[&str]) -> (Child, u16) {
+    spawn_script("mavlink_vehicle.py", "pymavlink", args)
+}
+
+/// A peer script of tests/peers with its package (`needs`) from .py-peers; the first line
+/// it prints is its UDP port.
+fn spawn_script(script: &str, needs: &str, args: &[&str]) -> (Child, u16) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let site = root.join(".py-peers");
     assert!(
-        site.join("pymavlink").is_dir(),
-        "pymavlink is not in {}: run scripts/setup.sh",
+        site.join(needs).is_dir(),
+        "{needs} is not in {}: run scripts/setup.sh",
         site.display()
     );
     let mut child = Command::new("python3")
-        .arg(root.join("tests/peers/mavlink_vehicle.py"))
+        .arg(root.join("tests/peers").join(script))
         .args(args)
         .env("PYTHONPATH", &site)
         .env("MAVLINK20", "1")
@@ -81,6 +87,21 @@ fn guard() -> Guard {
 }
 
 fn link(port: u16, mode: CommandMode, failsafe: FailsafeAction) -> LinkDriver {
+    link_with(
+        port,
+        mode,
+        failsafe,
+        Some(Signer::new(SigningKey::from_bytes(KEY), 0)),
+    )
+}
+
+fn link_with(
+    port: u16,
+    mode: CommandMode,
+    failsafe: FailsafeAction,
+    signer: Option<Signer>,
+) -> LinkDriver {
+    let require_signing = signer.is_some();
     let settings = LinkSettings {
         mode,
         system_id: 1,
@@ -91,8 +112,8 @@ fn link(port: u16, mode: CommandMode, failsafe: FailsafeAction) -> LinkDriver {
         failsafe,
         retry_timeout_ns: 400 * MS,
         retries: 5,
-        signer: Some(Signer::new(SigningKey::from_bytes(KEY), 0)),
-        require_signing: true,
+        signer,
+        require_signing,
     };
     let transport = Endpoint::parse(&format!("udpout:127.0.0.1:{port}"))
         .unwrap()
@@ -622,7 +643,82 @@ fn fly_replays_a_recorded_sequence_against_the_peer() {
     for task in ["camera", "perceive", "reconstruct", "fuse", "link"] {
         assert!(names.iter().any(|n| n == task), "{names:?}");
     }
+    // The flight recorder's log, read back with the `mcap` Python package.
+    let log = common::python_peer(
+        "read_mcap.py",
+        &[out_dir.join("flight.mcap").to_str().unwrap()],
+    );
+    let topics = log["topics"].as_object().unwrap();
+    for (topic, schema) in [
+        ("/gps", "foxglove.LocationFix"),
+        ("/trajectory", "foxglove.PosesInFrame"),
+        ("/map/known", "foxglove.Grid"),
+        ("/map/relevancy", "foxglove.Grid"),
+        ("/plan/route", "foxglove.GeoJSON"),
+        ("/fence", "foxglove.GeoJSON"),
+        ("/events", "foxglove.Log"),
+        ("/deadlines", "halo.DeadlineReport"),
+    ] {
+        let t = &topics[topic];
+        assert_eq!(t["schema"], schema, "{topic}: {t}");
+        assert_eq!(t["decoded"], t["summary_count"], "{topic}: {t}");
+        assert!(t["decoded"].as_u64().unwrap() >= 1, "{topic}: {t}");
+        assert_eq!(
+            t["missing_properties"].as_array().unwrap().len(),
+            0,
+            "{topic}: {t}"
+        );
+        assert_eq!(t["bad_grids"], 0, "{topic}: {t}");
+    }
+    assert!(topics["/gps"]["decoded"].as_u64().unwrap() >= 10, "{log}");
+    let last_event = topics["/events"]["last"]["message"].as_str().unwrap();
+    assert_eq!(last_event, "run ends: replay ended");
+    assert_eq!(
+        result["flight_log"]["messages"]["/deadlines"], 1,
+        "{result}"
+    );
+
     let plan = std::fs::read_to_string(out_dir.join("route.plan")).unwrap();
     halo_tasks::link::Plan::parse(&plan, Path::new("route.plan")).unwrap();
     assert!(out_dir.join("route.geojson").is_file());
+}
+
+/// The mission upload against MAVSDK's MissionRawServer (the `mavsdk` wheel's C library):
+/// every item arrives as we sent it, in the frame and with the command we meant.
+#[test]
+fn mavsdk_receives_the_mission_upload() {
+    let (peer, port) = spawn_script("mavsdk_vehicle.py", "mavsdk", &["--duration-s", "30"]);
+    let clock = RealClock::new();
+    // MAVSDK does not take our signing key: this exchange is unsigned.
+    let mut driver = link_with(port, CommandMode::Mission, FailsafeAction::Hold, None);
+    let mut guard = guard();
+    let items = waypoints(&mut guard);
+    until(&mut driver, &clock, "connection", |e| {
+        *e == LinkEvent::Health(HealthEvent::Connected)
+    });
+    driver
+        .link_mut()
+        .upload_mission(items.clone(), clock.now_ns())
+        .unwrap();
+    let seen = until(&mut driver, &clock, "upload", |e| {
+        matches!(e, LinkEvent::UploadDone | LinkEvent::UploadFailed(_))
+    });
+    assert!(seen.contains(&LinkEvent::UploadDone), "{seen:?}");
+    drop(driver);
+    let peer = report(peer);
+    let missions = peer["missions"].as_array().unwrap();
+    assert_eq!(missions.len(), 1, "{peer}");
+    let got = missions[0]["items"].as_array().unwrap();
+    assert_eq!(got.len(), items.len(), "{peer}");
+    for (k, (got, want)) in got.iter().zip(&items).enumerate() {
+        assert_eq!(got["seq"], k, "{got}");
+        assert_eq!(got["command"], 16, "MAV_CMD_NAV_WAYPOINT: {got}");
+        // MISSION_ITEM_INT carries integer coordinates in the plain frame (the *_INT frames
+        // are deprecated).
+        assert_eq!(got["frame"], 3, "MAV_FRAME_GLOBAL_RELATIVE_ALT: {got}");
+        assert_eq!(got["x"], want.lat_e7(), "{got}");
+        assert_eq!(got["y"], want.lon_e7(), "{got}");
+        let z = got["z"].as_f64().unwrap();
+        assert!((z - f64::from(want.alt_m())).abs() < 1e-3, "{got}");
+    }
 }

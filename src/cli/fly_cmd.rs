@@ -37,6 +37,13 @@ pub struct FlyArgs {
     /// Write result.json, route.plan and route.geojson here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The flight recorder's MCAP log (default: OUT/flight.mcap with --out, else
+    /// out/flights/fly.mcap).
+    #[arg(long, conflicts_with = "no_record")]
+    pub record: Option<PathBuf>,
+    /// Do not write the MCAP log.
+    #[arg(long)]
+    pub no_record: bool,
 }
 
 pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
@@ -61,6 +68,12 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
         duration_s: args.duration,
         interrupt: Some(Arc::clone(&interrupt)),
         out_dir: args.out.clone(),
+        record: match (&args.record, &args.out) {
+            _ if args.no_record => None,
+            (Some(path), _) => Some(path.clone()),
+            (None, Some(dir)) => Some(dir.join("flight.mcap")),
+            (None, None) => Some(PathBuf::from("out/flights/fly.mcap")),
+        },
     };
     let report = run_flight(&config, text, Box::new(source), options)
         .with_context(|| format!("halo fly --plan {}", args.plan.display()))?;
@@ -88,6 +101,14 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(dir) = &args.out {
         eprintln!("wrote {}", dir.join("result.json").display());
+    }
+    if let Some(log) = &report.flight_log {
+        let messages: u64 = log.messages.values().sum();
+        eprintln!(
+            "flight log {} ({messages} messages on {} topics)",
+            log.path,
+            log.messages.len()
+        );
     }
     Ok(if interrupt.load(Ordering::Relaxed) {
         ExitCode::from(130)

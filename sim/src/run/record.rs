@@ -6,9 +6,8 @@ use std::path::Path;
 use glam::Affine3A;
 use halo_runtime::DeadlineReport;
 use halo_tasks::link::{Enu, Fence, LocalFrame, export};
-use halo_tasks::record::foxglove::{self, CellType, GridLayout, Level};
-use halo_tasks::record::{FlightRecorder, Schema};
-use serde_json::json;
+use halo_tasks::record::foxglove::{self, Level};
+use halo_tasks::record::{FlightRecorder, Schema, finish_run, map_grids};
 
 use super::geo::world_fence;
 use super::state::MissionState;
@@ -16,19 +15,7 @@ use crate::SimError;
 
 const WORLD: &str = "world";
 
-/// Topics, so the tests and the docs name the same ones.
-pub mod topics {
-    pub const GPS: &str = "/gps";
-    pub const POSE_TRUTH: &str = "/pose/truth";
-    pub const POSE_ESTIMATE: &str = "/pose/estimate";
-    pub const TRAJECTORY: &str = "/trajectory";
-    pub const KNOWN: &str = "/map/known";
-    pub const RELEVANCY: &str = "/map/relevancy";
-    pub const ROUTE: &str = "/plan/route";
-    pub const FENCE: &str = "/fence";
-    pub const EVENTS: &str = "/events";
-    pub const DEADLINES: &str = "/deadlines";
-}
+pub use halo_tasks::record::topics;
 
 pub struct MissionRecorder {
     log: FlightRecorder,
@@ -174,33 +161,10 @@ impl MissionRecorder {
     }
 
     fn maps(&mut self, s: &MissionState, now_ns: u64) -> Result<(), SimError> {
-        let g = *s.core.map.geometry();
         let t = self.epoch_ns + now_ns;
-        let layout = |field, cell_type| GridLayout {
-            frame_id: WORLD,
-            origin_m: [f64::from(g.origin_x), f64::from(g.origin_y)],
-            cell_size_m: f64::from(g.cell_size),
-            columns: g.width as usize,
-            field,
-            cell_type,
-        };
-        let mut known = Vec::with_capacity(g.cell_count());
-        for iy in 0..g.height {
-            for ix in 0..g.width {
-                known.push(u8::from(s.core.map.is_known(ix, iy)));
-            }
-        }
-        let message = foxglove::grid(t, &layout("known", CellType::Uint8), &known);
-        self.write(topics::KNOWN, Schema::Grid, now_ns, &message)?;
-        let relevancy: Vec<u8> = s
-            .core
-            .relevancy
-            .values()
-            .iter()
-            .flat_map(|v| v.to_le_bytes())
-            .collect();
-        let message = foxglove::grid(t, &layout("relevancy", CellType::Float32), &relevancy);
-        self.write(topics::RELEVANCY, Schema::Grid, now_ns, &message)?;
+        let (known, relevancy) = map_grids(t, WORLD, &s.core.map, &s.core.relevancy);
+        self.write(topics::KNOWN, Schema::Grid, now_ns, &known)?;
+        self.write(topics::RELEVANCY, Schema::Grid, now_ns, &relevancy)?;
         let poses = s
             .trajectory
             .iter()
@@ -225,21 +189,15 @@ impl MissionRecorder {
         self.events(s, now_ns)?;
         self.maps(s, now_ns)?;
         let flown: Vec<[f64; 2]> = s.trajectory.iter().map(|p| p.map(f64::from)).collect();
-        let flown = foxglove::geojson(&export::geojson(&self.fence, &flown));
-        self.write(topics::ROUTE, Schema::GeoJson, now_ns, &flown)?;
-        let message = foxglove::log(
-            self.epoch_ns + now_ns,
-            Level::Info,
-            "mission",
-            &format!("run ends: {stop_reason}"),
-        );
-        self.write(topics::EVENTS, Schema::Log, now_ns, &message)?;
-        let report = json!({
-            "timestamp": foxglove::timestamp(self.epoch_ns + now_ns),
-            "report": deadlines,
-        });
-        self.write(topics::DEADLINES, Schema::DeadlineReport, now_ns, &report)?;
-        Ok(self.log.finish()?)
+        let t = self.epoch_ns + now_ns;
+        Ok(finish_run(
+            &mut self.log,
+            t,
+            &self.fence,
+            &flown,
+            deadlines,
+            stop_reason,
+        )?)
     }
 
     pub fn counts(&self) -> &std::collections::BTreeMap<String, u64> {

@@ -7,6 +7,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use halo_runtime::{JobContext, Queue, RealClock, TaskGraph, Trigger};
 
 use super::reconstruct::Reconstruction;
+use super::record::FlightLog;
 use super::replay::ImageSource;
 use super::state::{FlightState, GatedFrame};
 use crate::Error;
@@ -49,6 +50,7 @@ pub struct Parts {
     pub encoder: Box<dyn ImageEncoder>,
     pub reconstruction: Arc<Mutex<Reconstruction>>,
     pub link: Arc<Mutex<FlightLink>>,
+    pub log: Arc<Mutex<Option<FlightLog>>>,
     pub interrupt: Option<Arc<AtomicBool>>,
     /// Set once the source has nothing more; the run ends when the pipeline has drained.
     pub source_done: Arc<AtomicBool>,
@@ -103,6 +105,7 @@ pub fn build(
         mut encoder,
         reconstruction,
         link,
+        log,
         interrupt,
         source_done,
     } = parts;
@@ -309,6 +312,22 @@ pub fn build(
                 Ok(())
             });
         })?;
+    }
+    // record: the flight recorder's samples.
+    if lock(&log).is_some() {
+        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        graph.periodic(
+            t.record.to_spec("record")?,
+            move |ctx: &mut JobContext<'_>| {
+                let mut slot = lock(&log);
+                let Some(log) = slot.as_mut() else {
+                    return;
+                };
+                guarded(&state, &errors, ctx, |s, ctx| {
+                    log.sample(s, ctx.release_ns())
+                });
+            },
+        )?;
     }
     // monitor: an interrupt, or a drained pipeline after the source's last frame, ends it.
     {

@@ -3,10 +3,12 @@
 
 mod graph;
 mod reconstruct;
+mod record;
 mod replay;
 mod run;
 mod state;
 
+pub use record::LogSummary;
 pub use replay::{GPS_CSV, IMAGES_CSV, ImageSource, ReplaySource, ReplayWriter, SourceFrame};
 pub use run::{FlightOptions, FlightReport, run_flight};
 pub use state::{FlightTaskResult, FrameCounts, nadir_world_from_camera};

@@ -12,6 +12,7 @@ use serde::Serialize;
 
 use super::graph::{self, Parts};
 use super::reconstruct::Reconstruction;
+use super::record::{FlightLog, LogSummary};
 use super::replay::ImageSource;
 use super::state::{FlightState, FlightTaskResult, FrameCounts};
 use crate::Error;
@@ -44,6 +45,8 @@ pub struct FlightOptions {
     pub interrupt: Option<Arc<AtomicBool>>,
     /// Write result.json, route.plan and route.geojson here.
     pub out_dir: Option<PathBuf>,
+    /// The flight recorder's MCAP log.
+    pub record: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -58,6 +61,7 @@ pub struct FlightReport {
     pub kernel_backend: String,
     pub wall_time_s: f64,
     pub stop_reason: String,
+    pub flight_log: Option<LogSummary>,
     pub deadlines: DeadlineReport,
 }
 
@@ -193,6 +197,15 @@ pub fn run_flight(
     )?;
     tracing::info!(url = %options.mavlink, mode = ?config.link.mode, "MAVLink: flying the mission's hops");
     let link = Arc::new(Mutex::new(link));
+    let log = match &options.record {
+        Some(path) => Some(FlightLog::create(
+            path,
+            &fence,
+            config.recorder.grid_period_s,
+        )?),
+        None => None,
+    };
+    let log = Arc::new(Mutex::new(log));
     let state = Arc::new(Mutex::new(state));
     let errors = Arc::new(Mutex::new(None));
     let parts = Parts {
@@ -200,6 +213,7 @@ pub fn run_flight(
         encoder: Box::new(encoder),
         reconstruction: Arc::clone(&reconstruction),
         link: Arc::clone(&link),
+        log: Arc::clone(&log),
         interrupt: options.interrupt.clone(),
         source_done: Arc::new(AtomicBool::new(false)),
     };
@@ -211,13 +225,10 @@ pub fn run_flight(
     // Without a limit the source's end or the mission's completion stops the run.
     let limit = Duration::from_secs_f64(options.duration_s.unwrap_or(86_400.0).max(0.0));
     let deadlines = RealScheduler::new(graph, rt).run_for(limit)?;
-    if let Some(e) = errors
+    let error = errors
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner)
-        .take()
-    {
-        return Err(e);
-    }
+        .take();
     let stop_reason = deadlines
         .stop_reason
         .clone()
@@ -227,8 +238,24 @@ pub fn run_flight(
         .unwrap_or_else(std::sync::PoisonError::into_inner);
     // The task under way when the run stopped is reported, not found.
     let now_ns = (wall.elapsed_s() * 1e9) as u64;
-    if s.task().is_some() && s.finished.is_none() {
+    if error.is_none() && s.task().is_some() && s.finished.is_none() {
         s.end_task(false, &format!("stopped: {stop_reason}"), now_ns)?;
+    }
+    // The log is finished on every way out, an error's included: what it holds is kept.
+    let log_stop = match &error {
+        Some(e) => format!("error: {e}"),
+        None => stop_reason.clone(),
+    };
+    let flight_log = match log
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .as_mut()
+    {
+        Some(log) => Some(log.finish(&s, now_ns, &deadlines, &log_stop)?),
+        None => None,
+    };
+    if let Some(e) = error {
+        return Err(e);
     }
     let link = link
         .lock()
@@ -249,6 +276,7 @@ pub fn run_flight(
         kernel_backend,
         wall_time_s: wall.elapsed_s(),
         stop_reason,
+        flight_log,
         deadlines,
     };
     if let Some(dir) = &options.out_dir {

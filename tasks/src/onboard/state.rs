@@ -64,6 +64,10 @@ pub struct FlightState {
     pub route: Vec<[f32; 2]>,
     /// Where the vehicle is: the autopilot's report when there is one, else the camera's fix.
     pub here_m: Option<[f32; 2]>,
+    /// Where the vehicle has been, a point per metre moved.
+    pub trajectory: Vec<[f32; 2]>,
+    /// The newest fix the camera task saw and when it was taken, for the flight recorder.
+    pub last_fix: Option<(u64, Geodetic)>,
     last_frame_at: Option<[f32; 2]>,
     pub counts: FrameCounts,
     pub finished: Option<String>,
@@ -110,6 +114,8 @@ impl FlightState {
             results: Vec::new(),
             route: Vec::new(),
             here_m: None,
+            trajectory: Vec::new(),
+            last_fix: None,
             last_frame_at: None,
             counts: FrameCounts::default(),
             finished: None,
@@ -169,6 +175,9 @@ impl FlightState {
     /// its fix in the plan's frame and the pose hint for the reconstructor.
     pub fn gate(&mut self, frame: SourceFrame) -> Option<GatedFrame> {
         self.counts.taken += 1;
+        if let Some(fix) = frame.fix {
+            self.last_fix = Some((frame.t_ns, fix));
+        }
         let gps_in_world = frame.fix.as_ref().map(|g| self.enu(g));
         let hint_position = match gps_in_world {
             Some(p) => {
@@ -259,6 +268,10 @@ impl FlightState {
     /// The vehicle is at `here_m`: waypoints it reached leave the route.
     pub fn set_position(&mut self, here_m: [f32; 2]) {
         self.here_m = Some(here_m);
+        let moved = |p: &[f32; 2]| (p[0] - here_m[0]).hypot(p[1] - here_m[1]) >= 1.0;
+        if self.trajectory.last().is_none_or(moved) {
+            self.trajectory.push(here_m);
+        }
         let reached = |p: &[f32; 2]| (p[0] - here_m[0]).hypot(p[1] - here_m[1]) < REACHED_M;
         while self.route.first().is_some_and(reached) {
             self.route.remove(0);

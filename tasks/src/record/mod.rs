@@ -5,6 +5,7 @@
 //! SIGTERM included (the binary turns those into a stop request).
 
 pub mod foxglove;
+mod maps;
 mod schemas;
 
 use std::collections::{BTreeMap, HashMap};
@@ -14,6 +15,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
+pub use maps::{finish_run, map_grids, topics};
 pub use schemas::Schema;
 
 use crate::Error;
