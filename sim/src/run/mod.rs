@@ -15,13 +15,12 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 
-use halo_kernels::{Capacity, GridGeometry, Kernels};
+use halo_kernels::GridGeometry;
 use halo_runtime::{DeadlineReport, RealClock, Stopwatch, VirtualScheduler};
 use halo_tasks::config::HaloConfig;
 use halo_tasks::link::{FlightLink, GraphRules, WaypointGraph};
-use halo_tasks::mapping::SemanticMap;
+use halo_tasks::mission::MapCore;
 use halo_tasks::perception::TextEncoder;
-use halo_tasks::planning::planner_by_name;
 
 pub use graph::{Progress, ProgressSink};
 pub use record::{MissionRecorder, topics};
@@ -96,27 +95,13 @@ pub fn run_mission(
         });
     let vehicle = Vehicle::new(&config.vehicle, world.bounds(), start, 0)?;
     let geometry = grid_of(&world, config.mapping.cell_size_m as f32);
-    let dim = text.dim();
-    let capacity = Capacity {
-        pixels: camera.intrinsics.pixel_count(),
-        patches: (camera.intrinsics.pixel_count() / (config.perception.patch_px as usize).pow(2))
-            .max(1),
-        dim,
-        grid_cells: geometry.cell_count(),
-        touched: 8192,
-    };
-    let kernels = Kernels::new(config.mapping.backend.backend(), capacity)?;
-    let kernel_backend = kernels
-        .adapter_name()
-        .map_or("cpu".to_owned(), |a| format!("gpu ({a})"));
-    let map = SemanticMap::new(
+    let core = MapCore::for_grid(
+        config,
         geometry,
-        config.mapping.tile_cells,
-        dim,
-        config.mapping.feature_storage,
-        config.mapping.ema_alpha as f32,
-        config.mapping.max_feature_mib as usize * 1024 * 1024,
-    );
+        camera.intrinsics.pixel_count(),
+        text.as_ref(),
+    )?;
+    let kernel_backend = core.kernel_backend();
     let encoder = SimImageEncoder::new(
         &world,
         text.as_ref(),
@@ -124,18 +109,8 @@ pub fn run_mission(
         &config.sim.image_encoder,
         config.sim.seed,
     )?;
-    let planner = planner_by_name(config)?;
-    let planner_name = planner.name().to_owned();
-    let mut state = MissionState::new(
-        config.clone(),
-        world,
-        camera,
-        vehicle,
-        kernels,
-        map,
-        planner,
-        text,
-    )?;
+    let planner_name = core.planner.name().to_owned();
+    let mut state = MissionState::new(config.clone(), world, camera, vehicle, core, text)?;
     if let Some(dir) = &options.out_dir {
         std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
             path: dir.clone(),

@@ -5,13 +5,12 @@
 use std::sync::Arc;
 
 use glam::{Affine3A, DVec3, Mat4, Vec2};
-use halo_kernels::{DepthFrame, Intrinsics as KernelIntrinsics, Kernels};
+use halo_kernels::{DepthFrame, Intrinsics as KernelIntrinsics};
 use halo_tasks::config::{GeometrySource, HaloConfig};
 use halo_tasks::geometry::MetricFrame;
-use halo_tasks::mapping::SemanticMap;
 use halo_tasks::mission::{MapCore, Termination, TerminationInput, VehicleView, termination_for};
 use halo_tasks::perception::{PatchFeatures, TextEncoder};
-use halo_tasks::planning::{LocalPlan, Planner};
+use halo_tasks::planning::LocalPlan;
 
 use super::learned::{LearnedGeometry, Reconstructed};
 use super::result::{TaskResult, competitive_ratio};
@@ -93,19 +92,15 @@ impl std::fmt::Debug for MissionState {
 }
 
 impl MissionState {
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
         config: HaloConfig,
         world: World,
         camera: NadirCamera,
         vehicle: Vehicle,
-        kernels: Kernels,
-        map: SemanticMap,
-        planner: Box<dyn Planner>,
+        core: MapCore,
         text: std::sync::Arc<dyn TextEncoder>,
     ) -> Result<Self, SimError> {
         let seed = config.sim.seed;
-        let core = MapCore::new(&config, kernels, map, planner, text.as_ref())?;
         let odometry = vehicle.odometry();
         let learned = match config.mapping.geometry {
             GeometrySource::Truth => None,

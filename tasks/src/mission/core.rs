@@ -2,13 +2,13 @@
 //! them. `halo sim` (simulated sensors) and `halo fly` (a real or replayed camera) feed the
 //! same core, so what is tested in simulation is what flies.
 
-use halo_kernels::{CellBox, DepthFrame, FeatureMap, Kernels};
+use halo_kernels::{Capacity, CellBox, DepthFrame, FeatureMap, GridGeometry, Kernels};
 
 use crate::Error;
 use crate::config::HaloConfig;
 use crate::mapping::{FrontierMap, FrontierParams, RelevancyGrid, SemanticMap};
 use crate::perception::{PatchFeatures, TextEncoder};
-use crate::planning::{LocalPlan, Planner, PlannerInput};
+use crate::planning::{LocalPlan, Planner, PlannerInput, planner_by_name};
 
 /// Where the vehicle is, as the planner needs it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,6 +39,40 @@ impl std::fmt::Debug for MapCore {
 }
 
 impl MapCore {
+    /// The map over `grid`, its kernels sized for frames of `pixels` pixels, and the
+    /// config's planner.
+    pub fn for_grid(
+        config: &HaloConfig,
+        grid: GridGeometry,
+        pixels: usize,
+        text: &dyn TextEncoder,
+    ) -> Result<Self, Error> {
+        let capacity = Capacity {
+            pixels,
+            patches: (pixels / (config.perception.patch_px as usize).pow(2)).max(1),
+            dim: text.dim(),
+            grid_cells: grid.cell_count(),
+            touched: 8192,
+        };
+        let kernels = Kernels::new(config.mapping.backend.backend(), capacity)?;
+        let map = SemanticMap::new(
+            grid,
+            config.mapping.tile_cells,
+            text.dim(),
+            config.mapping.feature_storage,
+            config.mapping.ema_alpha as f32,
+            config.mapping.max_feature_mib as usize * 1024 * 1024,
+        );
+        Self::new(config, kernels, map, planner_by_name(config)?, text)
+    }
+
+    /// Where the map kernels run, for run reports: `cpu` or `gpu (ADAPTER)`.
+    pub fn kernel_backend(&self) -> String {
+        self.kernels
+            .adapter_name()
+            .map_or("cpu".to_owned(), |a| format!("gpu ({a})"))
+    }
+
     /// The relevancy grid is calibrated with the config's negatives, embedded by `text`.
     pub fn new(
         config: &HaloConfig,

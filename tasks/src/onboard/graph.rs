@@ -52,8 +52,6 @@ pub struct Parts {
     pub link: Arc<Mutex<FlightLink>>,
     pub log: Arc<Mutex<Option<FlightLog>>>,
     pub interrupt: Option<Arc<AtomicBool>>,
-    /// Set once the source has nothing more; the run ends when the pipeline has drained.
-    pub source_done: Arc<AtomicBool>,
 }
 
 /// Resizes `frame` to the encoder's input when they differ, encodes it, and sets the patch
@@ -69,10 +67,12 @@ fn encode(
     let data: &[u8] = if (f.width, f.height) == size {
         &f.rgb
     } else {
-        let image =
-            image::RgbImage::from_raw(f.width, f.height, f.rgb.to_vec()).ok_or_else(|| {
-                Error::Replay(format!("{}: RGB data does not fill the frame", f.label))
-            })?;
+        let image = image::ImageBuffer::<image::Rgb<u8>, &[u8]>::from_raw(
+            f.width,
+            f.height,
+            f.rgb.as_slice(),
+        )
+        .ok_or_else(|| Error::Replay(format!("{}: RGB data does not fill the frame", f.label)))?;
         resized = image::imageops::resize(
             &image,
             size.0,
@@ -107,8 +107,9 @@ pub fn build(
         link,
         log,
         interrupt,
-        source_done,
     } = parts;
+    // Set once the source has nothing more; the run ends when the pipeline has drained.
+    let source_done = Arc::new(AtomicBool::new(false));
     let config = lock(state).config.clone();
     let rt = &config.runtime;
     let t = &rt.tasks;
@@ -120,9 +121,9 @@ pub fn build(
     let frontier_trigger = Trigger::new();
     let relevance_trigger = Trigger::new();
     let local_trigger = Trigger::new();
-    let frames: Queue<Arc<GatedFrame>> =
+    let frames: Queue<GatedFrame> =
         Queue::triggering("frames", &rt.queues.frames, &perceive_trigger);
-    let perceived: Queue<Arc<(GatedFrame, PatchFeatures)>> =
+    let perceived: Queue<(GatedFrame, PatchFeatures)> =
         Queue::triggering("perceived", &rt.queues.observations, &reconstruct_trigger);
     let metric: Queue<(MetricFrame, PatchFeatures)> =
         Queue::triggering("observations", &rt.queues.observations, &fuse_trigger);
@@ -163,7 +164,7 @@ pub fn build(
                     s.gate(frame)
                 };
                 if let Some(gated) = gated {
-                    frames.push(ctx.publish_ns(), Arc::new(gated));
+                    frames.push(ctx.publish_ns(), gated);
                 }
             },
         )?;
@@ -188,8 +189,7 @@ pub fn build(
                         return keep_error(&errors, ctx, e);
                     }
                     lock(&state).counts.perceived += 1;
-                    let gated = Arc::unwrap_or_clone(gated.value);
-                    perceived.push(ctx.publish_ns(), Arc::new((gated, features)));
+                    perceived.push(ctx.publish_ns(), (gated.value, features));
                 }
             },
         )?;
@@ -203,9 +203,9 @@ pub fn build(
             move |ctx: &mut JobContext<'_>| {
                 let mut r = lock(&reconstruction);
                 while let Some(item) = perceived.pop(ctx.start_ns()) {
-                    let (gated, features) = Arc::unwrap_or_clone(item.value);
+                    let (gated, features) = item.value;
                     match r.push(&gated, features) {
-                        Ok((ready, _)) => {
+                        Ok(ready) => {
                             lock(&state).counts.reconstructed += ready.len() as u64;
                             for m in ready {
                                 metric.push(ctx.publish_ns(), m);
@@ -357,3 +357,4 @@ pub fn build(
 }
 
 const DRAIN_NS: u64 = 5_000_000_000;
+

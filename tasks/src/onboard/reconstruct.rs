@@ -30,13 +30,8 @@ impl Reconstruction {
         self.reconstructor.report()
     }
 
-    /// One perceived frame in; the frames that became metric out, and whether a batch ran
-    /// through the network.
-    pub fn push(
-        &mut self,
-        gated: &GatedFrame,
-        features: PatchFeatures,
-    ) -> Result<(Ready, bool), Error> {
+    /// One perceived frame in; the frames that became metric out.
+    pub fn push(&mut self, gated: &GatedFrame, features: PatchFeatures) -> Result<Ready, Error> {
         let frame = &gated.frame;
         let geometry_frame = GeometryFrame {
             stamp_ns: frame.t_ns,
@@ -46,11 +41,9 @@ impl Reconstruction {
             gps_in_world: gated.gps_in_world,
         };
         self.waiting.insert(frame.t_ns, features);
-        let before = self.reconstructor.batches();
         let metric = self
             .reconstructor
             .push(geometry_frame, gated.world_from_camera_hint)?;
-        let batch_ran = self.reconstructor.batches() > before;
         let mut ready = Vec::with_capacity(metric.len());
         for m in metric {
             // Overlap frames come back once per batch they are in: fused the first time.
@@ -58,6 +51,6 @@ impl Reconstruction {
                 ready.push((m, features));
             }
         }
-        Ok((ready, batch_ran))
+        Ok(ready)
     }
 }

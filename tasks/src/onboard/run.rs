@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use halo_kernels::{Capacity, GridGeometry, Kernels};
+use halo_kernels::GridGeometry;
 use halo_runtime::{DeadlineReport, RealScheduler, RtSetup, Stopwatch};
 use serde::Serialize;
 
@@ -19,12 +19,10 @@ use crate::Error;
 use crate::config::{F3drBackend, HaloConfig};
 use crate::geometry::{GeometryReport, Reconstructor};
 use crate::link::{Fence, FlightLink, FlightLinkReport, GraphRules, Plan, WaypointGraph, export};
-use crate::mapping::SemanticMap;
 use crate::mission::MapCore;
 use crate::perception::{
     ImageEncoder, TextEncoder, TractF3dr, TractImageEncoder, TractImageEncoderOptions,
 };
-use crate::planning::planner_by_name;
 
 /// Hops keep this far inside the fence's edges (GPS error, the vehicle's turn).
 const FENCE_MARGIN_M: f64 = 5.0;
@@ -110,28 +108,6 @@ fn image_encoder(config: &HaloConfig) -> Result<TractImageEncoder, Error> {
     })
 }
 
-fn map_core(config: &HaloConfig, fence: &Fence, text: &dyn TextEncoder) -> Result<MapCore, Error> {
-    let geometry = grid_over(fence, config.mapping.cell_size_m);
-    let pixels = (config.camera.width_px * config.camera.height_px) as usize;
-    let capacity = Capacity {
-        pixels,
-        patches: (pixels / (config.perception.patch_px as usize).pow(2)).max(1),
-        dim: text.dim(),
-        grid_cells: geometry.cell_count(),
-        touched: 8192,
-    };
-    let kernels = Kernels::new(config.mapping.backend.backend(), capacity)?;
-    let map = SemanticMap::new(
-        geometry,
-        config.mapping.tile_cells,
-        text.dim(),
-        config.mapping.feature_storage,
-        config.mapping.ema_alpha as f32,
-        config.mapping.max_feature_mib as usize * 1024 * 1024,
-    );
-    MapCore::new(config, kernels, map, planner_by_name(config)?, text)
-}
-
 /// Flies `config`'s mission (or `options.tasks`) from `source` over the link.
 pub fn run_flight(
     config: &HaloConfig,
@@ -171,11 +147,10 @@ pub fn run_flight(
         &config.geometry,
         Box::new(network),
     )?)));
-    let core = map_core(config, &fence, text.as_ref())?;
-    let kernel_backend = core
-        .kernels
-        .adapter_name()
-        .map_or("cpu".to_owned(), |a| format!("gpu ({a})"));
+    let pixels = (config.camera.width_px * config.camera.height_px) as usize;
+    let grid = grid_over(&fence, config.mapping.cell_size_m);
+    let core = MapCore::for_grid(config, grid, pixels, text.as_ref())?;
+    let kernel_backend = core.kernel_backend();
     let tasks = if options.tasks.is_empty() {
         config
             .mission
@@ -215,7 +190,6 @@ pub fn run_flight(
         link: Arc::clone(&link),
         log: Arc::clone(&log),
         interrupt: options.interrupt.clone(),
-        source_done: Arc::new(AtomicBool::new(false)),
     };
     let graph = graph::build(&state, &errors, parts)?;
     let rt = RtSetup {

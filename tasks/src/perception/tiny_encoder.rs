@@ -54,13 +54,8 @@ mod tests {
         ImageEncoder, PatchFeatures, RgbImage, TractImageEncoder, TractImageEncoderOptions,
     };
 
-    #[test]
-    fn the_tract_encoder_runs_the_tiny_model_and_normalises_each_patch() {
-        let dir = std::env::temp_dir().join(format!("halo-tiny-encoder-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let model = dir.join("encoder.onnx");
-        std::fs::write(&model, tiny_image_encoder_onnx(64, 32, 16, 8)).unwrap();
-        let mut encoder = TractImageEncoder::load(&TractImageEncoderOptions {
+    fn options(model: std::path::PathBuf) -> TractImageEncoderOptions {
+        TractImageEncoderOptions {
             model,
             model_sha256: None,
             width: 64,
@@ -70,8 +65,16 @@ mod tests {
             std: [0.25; 3],
             skip_tokens: 0,
             accelerator: Accelerator::Cpu,
-        })
-        .unwrap();
+        }
+    }
+
+    #[test]
+    fn the_tract_encoder_runs_the_tiny_model_and_normalises_each_patch() {
+        let dir = std::env::temp_dir().join(format!("halo-tiny-encoder-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let model = dir.join("encoder.onnx");
+        std::fs::write(&model, tiny_image_encoder_onnx(64, 32, 16, 8)).unwrap();
+        let mut encoder = TractImageEncoder::load(&options(model)).unwrap();
         assert_eq!(encoder.dim(), 8);
         // Left half dark, right half bright: the patches differ across the halves.
         let data: Vec<u8> = (0..64 * 32)
