@@ -358,3 +358,74 @@ pub fn build(
 
 const DRAIN_NS: u64 = 5_000_000_000;
 
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::onboard::SourceFrame;
+
+    /// Says what size it was given: one 2-d feature per 16 px patch.
+    struct SizeEncoder;
+
+    impl ImageEncoder for SizeEncoder {
+        fn patch_px(&self) -> u32 {
+            16
+        }
+        fn dim(&self) -> usize {
+            2
+        }
+        fn encode(&mut self, image: &RgbImage<'_>, out: &mut PatchFeatures) -> Result<(), Error> {
+            assert_eq!(image.data.len(), 3 * (image.width * image.height) as usize);
+            let (rows, cols) = ((image.height / 16) as usize, (image.width / 16) as usize);
+            out.resize(rows, cols, 2, 16);
+            Ok(())
+        }
+    }
+
+    fn gated(width: u32, height: u32, bytes: usize) -> GatedFrame {
+        GatedFrame {
+            frame: SourceFrame {
+                t_ns: 0,
+                width,
+                height,
+                rgb: Arc::new(vec![128; bytes]),
+                fix: None,
+                label: "frame_00007.png".to_owned(),
+            },
+            gps_in_world: None,
+            world_from_camera_hint: nalgebra::Isometry3::identity(),
+        }
+    }
+
+    #[test]
+    fn frames_are_resized_to_the_encoder_and_patches_cover_the_frame() {
+        let mut out = PatchFeatures::default();
+        // A 128 x 64 frame for a 64 x 32 encoder: 4 x 2 patches, each 32 frame pixels.
+        encode(
+            &mut SizeEncoder,
+            (64, 32),
+            &gated(128, 64, 3 * 128 * 64),
+            &mut out,
+        )
+        .unwrap();
+        assert_eq!((out.cols, out.rows, out.patch_px), (4, 2, 32));
+        // At the encoder's own size nothing is resized.
+        encode(
+            &mut SizeEncoder,
+            (64, 32),
+            &gated(64, 32, 3 * 64 * 32),
+            &mut out,
+        )
+        .unwrap();
+        assert_eq!((out.cols, out.rows, out.patch_px), (4, 2, 16));
+    }
+
+    #[test]
+    fn a_frame_short_of_pixels_is_an_error_naming_it() {
+        let mut out = PatchFeatures::default();
+        let e = encode(&mut SizeEncoder, (64, 32), &gated(128, 64, 100), &mut out)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("frame_00007.png"), "{e}");
+    }
+}

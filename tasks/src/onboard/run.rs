@@ -290,3 +290,7 @@ fn write_outputs(
     )?;
     write_json(&dir.join("route.geojson"), &export::geojson(fence, &route))
 }
+
+#[cfg(test)]
+#[path = "run_tests.rs"]
+mod tests;

@@ -102,4 +102,16 @@ mod tests {
         let e = encoder.encode(&small, &mut out).unwrap_err().to_string();
         assert!(e.contains("32x32") && e.contains("64x32"), "{e}");
     }
+
+    #[test]
+    fn a_broken_encoder_file_is_an_error_naming_it() {
+        let dir = std::env::temp_dir().join(format!("halo-tiny-encoder-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let model = dir.join("broken.onnx");
+        std::fs::write(&model, b"\x08\x07 not a model").unwrap();
+        let e = TractImageEncoder::load(&options(model))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("broken.onnx"), "{e}");
+    }
 }
