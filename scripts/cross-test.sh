@@ -61,6 +61,9 @@ skip=(
     # (batching, scale, ICP, pose graph, reconstructor, simulated F3DR) run under qemu.
     --skip with_gps_the_map_is_metric_and_within_two_metres_chamfer
     --skip without_gps_the_pose_graph_with_icp_beats_the_naive_chain
+    # Two `halo recon` out-and-back surveys (106 frames each), with and without loop
+    # closure; the loop closer's unit tests run under qemu.
+    --skip without_gps_loop_closures_pull_back_the_drift_of_an_out_and_back_survey
     # Two 2-minute missions, one through the whole learned-geometry pipeline: ~1 min
     # native, far longer emulated; the pipeline's pieces run under qemu in their unit tests.
     --skip a_mission_maps_with_the_learned_geometry

@@ -2,7 +2,8 @@
 //! per-batch scale, pose and depth noise), mapped by the whole learned-geometry pipeline and
 //! scored against the truth. With GPS the map must be metric (no scale left for the
 //! alignment to fix) and within the Chamfer target; without GPS the pose graph with ICP
-//! factors must beat the naive chain of per-batch alignments.
+//! factors must beat the naive chain of per-batch alignments; on a survey that revisits
+//! its way out, loop closures must pull the drift back.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -21,9 +22,15 @@ fn scratch_dir(name: &str) -> PathBuf {
 /// Six tenths of the forest survey: its first line, the turn and part of the second (a
 /// straight line alone leaves the alignment's roll free).
 fn recon(dir: &Path, flags: &[&str]) -> Value {
-    let mut args = vec!["recon", "--world", "forest", "--fraction", "0.6", "--out"];
-    args.push(dir.to_str().unwrap());
+    let mut args = vec!["recon", "--world", "forest", "--fraction", "0.6"];
     args.extend_from_slice(flags);
+    run(dir, &args)
+}
+
+fn run(dir: &Path, flags: &[&str]) -> Value {
+    let mut args = flags.to_vec();
+    args.push("--out");
+    args.push(dir.to_str().unwrap());
     let out = halo(&args);
     assert!(
         out.status.success(),
@@ -94,4 +101,42 @@ fn without_gps_the_pose_graph_with_icp_beats_the_naive_chain() {
     assert!(graph["geometry"]["icp_kept"].as_u64().unwrap() > 0);
     let _ = std::fs::remove_dir_all(&graph_dir);
     let _ = std::fs::remove_dir_all(&chain_dir);
+}
+
+#[test]
+fn without_gps_loop_closures_pull_back_the_drift_of_an_out_and_back_survey() {
+    let (loops_dir, open_dir) = (scratch_dir("loops"), scratch_dir("open"));
+    let survey = [
+        "recon",
+        "--world",
+        "forest",
+        "--no-gps",
+        "--pattern",
+        "out-and-back",
+        "--leg-m",
+        "100",
+    ];
+    let loops = run(&loops_dir, &survey);
+    let mut open = survey.to_vec();
+    open.push("--no-loops");
+    let open = run(&open_dir, &open);
+    let g = &loops["geometry"];
+    assert!(g["loop_kept"].as_u64().unwrap() >= 10, "{g}");
+    assert_eq!(open["geometry"]["loop_candidates"].as_u64(), Some(0));
+    assert_eq!(
+        loops["pattern"]["out-and-back"]["leg_m"].as_f64(),
+        Some(100.0)
+    );
+    let ate = |r: &Value| r["scores"]["ate_m"].as_f64().unwrap();
+    let chamfer = |r: &Value| r["scores"]["chamfer_m"].as_f64().unwrap();
+    assert!(
+        ate(&loops) < 0.7 * ate(&open) && chamfer(&loops) < chamfer(&open),
+        "with loops ATE {} m, Chamfer {} m; without {} m, {} m",
+        ate(&loops),
+        chamfer(&loops),
+        ate(&open),
+        chamfer(&open)
+    );
+    let _ = std::fs::remove_dir_all(&loops_dir);
+    let _ = std::fs::remove_dir_all(&open_dir);
 }

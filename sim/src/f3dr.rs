@@ -18,10 +18,11 @@
 //!   noise of `confidence_noise`, so dropping the lowest percentile removes mostly bad pixels.
 //! - Intrinsics are the true ones (VGGT's focal estimates are good at this field of view).
 //!
-//! The noise is seeded by the model's seed and the batch's first stamp, so a batch always
-//! reconstructs the same way.
+//! The noise is seeded by the model's seed and the batch's first and last stamps, so a batch
+//! always reconstructs the same way (and a loop-closure pair, which starts with an old
+//! keyframe, does not repeat that keyframe's own batch's draws).
 
-use std::collections::VecDeque;
+use std::collections::{BTreeMap, VecDeque};
 use std::sync::{Arc, Mutex, PoisonError};
 
 use glam::{Affine3A, Mat4, Quat, Vec3};
@@ -40,21 +41,67 @@ const REMEMBERED_FRAMES: usize = 64;
 /// The rendered frames the model can look up, shared with whoever renders them (the model
 /// itself is owned by the reconstructor).
 #[derive(Debug, Clone, Default)]
-pub struct FrameStore(Arc<Mutex<VecDeque<Arc<Frame>>>>);
+pub struct FrameStore(Arc<Mutex<Frames>>);
+
+#[derive(Debug, Default)]
+struct Frames {
+    recent: VecDeque<Arc<Frame>>,
+    /// Loop-closure keyframes, kept past `recent`'s window: only what the model reads
+    /// (depth and pose), a third of a whole rendered frame.
+    held: BTreeMap<u64, Arc<Frame>>,
+}
 
 impl FrameStore {
     /// Keeps a rendered frame so a batch holding its stamp can be reconstructed.
     pub fn remember(&self, frame: Arc<Frame>) {
         let mut frames = self.0.lock().unwrap_or_else(PoisonError::into_inner);
-        if frames.len() == REMEMBERED_FRAMES {
-            frames.pop_front();
+        if frames.recent.len() == REMEMBERED_FRAMES {
+            frames.recent.pop_front();
         }
-        frames.push_back(frame);
+        frames.recent.push_back(frame);
     }
 
     fn find(&self, stamp_ns: u64) -> Option<Arc<Frame>> {
         let frames = self.0.lock().unwrap_or_else(PoisonError::into_inner);
-        frames.iter().rev().find(|f| f.t_ns == stamp_ns).cloned()
+        frames
+            .recent
+            .iter()
+            .rev()
+            .find(|f| f.t_ns == stamp_ns)
+            .or_else(|| frames.held.get(&stamp_ns))
+            .cloned()
+    }
+
+    fn hold(&self, stamp_ns: u64) {
+        let mut frames = self.0.lock().unwrap_or_else(PoisonError::into_inner);
+        let Some(frame) = frames.recent.iter().rev().find(|f| f.t_ns == stamp_ns) else {
+            return;
+        };
+        let slim = Frame {
+            width: frame.width,
+            height: frame.height,
+            t_ns: frame.t_ns,
+            world_from_camera: frame.world_from_camera,
+            depth_m: frame.depth_m.clone(),
+            class: Vec::new(),
+            instance: Vec::new(),
+            rgb: Vec::new(),
+        };
+        frames.held.insert(stamp_ns, Arc::new(slim));
+    }
+
+    fn release(&self, stamp_ns: u64) {
+        let mut frames = self.0.lock().unwrap_or_else(PoisonError::into_inner);
+        frames.held.remove(&stamp_ns);
+    }
+
+    /// Keyframes held for loop closure.
+    pub fn held(&self) -> usize {
+        self.0
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .held
+            .len()
     }
 }
 
@@ -90,7 +137,8 @@ impl SimF3dr {
         self.frames.find(stamp_ns).ok_or_else(|| Error::Inference {
             model: "sim f3dr".to_owned(),
             reason: format!(
-                "no rendered frame at t = {stamp_ns} ns (the last {} are kept)",
+                "no rendered frame at t = {stamp_ns} ns (the last {} and the held keyframes \
+                 are kept)",
                 REMEMBERED_FRAMES
             ),
         })
@@ -109,7 +157,10 @@ impl DepthPoseModel for SimF3dr {
                 reason: "empty batch".to_owned(),
             });
         };
-        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ first.stamp_ns.rotate_left(17));
+        let last = images.last().map_or(0, |i| i.stamp_ns);
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            self.seed ^ first.stamp_ns.rotate_left(17) ^ last.rotate_left(41),
+        );
         let frames = images
             .iter()
             .map(|i| self.frame_at(i.stamp_ns))
@@ -150,6 +201,14 @@ impl DepthPoseModel for SimF3dr {
             self.predict_depth(frame, unit_per_m, &mut rng, rec);
         }
         Ok(())
+    }
+
+    fn hold_frame(&mut self, stamp_ns: u64) {
+        self.frames.hold(stamp_ns);
+    }
+
+    fn release_frame(&mut self, stamp_ns: u64) {
+        self.frames.release(stamp_ns);
     }
 }
 

@@ -4,8 +4,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use halo_sim::recon::{ReconOptions, ReconResult, ReconVariant, run_recon, table};
+use std::sync::Arc;
+
+use halo_sim::recon::{ReconOptions, ReconResult, ReconVariant, SurveyPattern, run_recon, table};
 use halo_tasks::config::HaloConfig;
+use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
 
 use super::missions::{SIM_PROFILE, quoted};
 
@@ -55,6 +58,16 @@ pub struct ReconRunArgs {
     /// --no-gps --no-icp it is Table I's naive chain).
     #[arg(long)]
     naive_chain: bool,
+    /// No loop closure (`geometry.loop_closure.enabled = false`).
+    #[arg(long)]
+    no_loops: bool,
+    /// `lawnmower` (the paper's survey) or `out-and-back` (a leg of `--leg-m` and back 10 m
+    /// beside it, which revisits every place for loop closure).
+    #[arg(long, default_value = "lawnmower", value_parser = ["lawnmower", "out-and-back"])]
+    pattern: String,
+    /// Length of the out-and-back leg, metres.
+    #[arg(long, default_value_t = 200.0)]
+    leg_m: f32,
     /// Fly this fraction of the survey (1 = all).
     #[arg(long, default_value_t = 1.0)]
     fraction: f32,
@@ -72,11 +85,18 @@ fn load(configs: &[PathBuf], world: &str, seed: u64) -> anyhow::Result<HaloConfi
     )?)
 }
 
+/// The text encoder the simulated image encoder (the loop-closure descriptors) is built on.
+fn text_encoder(config: &HaloConfig) -> anyhow::Result<Arc<dyn TextEncoder>> {
+    Ok(Arc::new(MiniLmEncoder::load(
+        &config.perception.text_encoder,
+    )?))
+}
+
 fn print(result: &ReconResult) {
     let s = &result.scores;
     println!(
         "{} {} seed {}: accuracy {:.2} m, completion {:.2} m, Chamfer {:.2} m, ATE {:.2} m \
-         ({} frames over {:.0} m; ICP kept {}/{}; GPS outliers rejected {})",
+         ({} frames over {:.0} m; ICP kept {}/{}; GPS outliers rejected {}; loops kept {}/{})",
         result.world,
         result.label,
         result.seed,
@@ -89,6 +109,8 @@ fn print(result: &ReconResult) {
         result.geometry.icp_kept,
         result.geometry.icp_attempted,
         result.geometry.gps_rejected_outliers,
+        result.geometry.loop_kept,
+        result.geometry.loop_candidates,
     );
 }
 
@@ -101,8 +123,16 @@ pub fn run(args: &ReconArgs) -> anyhow::Result<ExitCode> {
     }) = &args.table
     {
         let base = load(configs, "polycity", *seed)?;
-        table::run_table1(&base, &["polycity", "forest"], *fraction, out, print)
-            .context("table1")?;
+        let text = text_encoder(&base)?;
+        table::run_table1(
+            &base,
+            &["polycity", "forest"],
+            *fraction,
+            out,
+            Some(text),
+            print,
+        )
+        .context("table1")?;
         println!("wrote {}", out.join("table1.md").display());
         return Ok(ExitCode::SUCCESS);
     }
@@ -122,6 +152,12 @@ pub fn run(args: &ReconArgs) -> anyhow::Result<ExitCode> {
         &config,
         &ReconOptions {
             variant,
+            pattern: match a.pattern.as_str() {
+                "out-and-back" => SurveyPattern::OutAndBack { leg_m: a.leg_m },
+                _ => SurveyPattern::Lawnmower,
+            },
+            loops: !a.no_loops,
+            text: Some(text_encoder(&config)?),
             fraction: a.fraction,
             out_dir: Some(a.out.clone()),
         },

@@ -15,6 +15,7 @@ use std::sync::Arc;
 use glam::Vec2;
 use halo_tasks::config::HaloConfig;
 use halo_tasks::geometry::{GeometryFrame, GeometryReport, Reconstructor};
+use halo_tasks::perception::{PatchFeatures, TextEncoder, place_descriptor};
 use nalgebra::Point3;
 use serde::Serialize;
 
@@ -22,11 +23,13 @@ use crate::camera::{NadirCamera, world_from_body};
 use crate::conversions::{isometry, vector};
 use crate::f3dr::f3dr_model;
 use crate::gps::GpsSensor;
+use crate::image_encoder::SimImageEncoder;
 use crate::imu::Imu;
 use crate::world::World;
 use crate::{Frame, Intrinsics, SimError};
 
 pub use metrics::ReconScores;
+pub use survey::SurveyPattern;
 
 /// Which parts of the pipeline run (the ablations of Table I).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -55,13 +58,32 @@ impl ReconVariant {
     }
 }
 
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct ReconOptions {
     pub variant: ReconVariant,
+    pub pattern: SurveyPattern,
+    /// `false` turns loop closure off (`geometry.loop_closure.enabled`).
+    pub loops: bool,
+    /// For the simulated image encoder, whose pooled features are the frames' place
+    /// descriptors; `None`: loop candidates by position alone.
+    pub text: Option<Arc<dyn TextEncoder>>,
     /// Fly only this fraction of the survey (1 = all of it; tests fly less).
     pub fraction: f32,
     /// Where PLY, PNG and `recon.json` go; `None` writes nothing.
     pub out_dir: Option<PathBuf>,
+}
+
+impl std::fmt::Debug for ReconOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReconOptions")
+            .field("variant", &self.variant)
+            .field("pattern", &self.pattern)
+            .field("loops", &self.loops)
+            .field("descriptors", &self.text.is_some())
+            .field("fraction", &self.fraction)
+            .field("out_dir", &self.out_dir)
+            .finish()
+    }
 }
 
 /// What one reconstruction run measured.
@@ -71,6 +93,7 @@ pub struct ReconResult {
     pub seed: u64,
     pub variant: ReconVariant,
     pub label: &'static str,
+    pub pattern: SurveyPattern,
     pub survey_length_m: f32,
     pub frames: usize,
     pub scores: ReconScores,
@@ -84,9 +107,10 @@ pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconRes
     g.use_gps = options.variant.gps;
     g.icp.enabled = options.variant.icp;
     g.use_pose_graph = options.variant.pose_graph;
+    g.loop_closure.enabled &= options.loops;
     let world = World::from_config(&config.sim)?;
     let seed = config.sim.seed;
-    let corners = survey::survey_lines(&world);
+    let corners = options.pattern.corners(&world);
     let poses = survey::sample_survey(
         &world,
         &corners,
@@ -100,6 +124,20 @@ pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconRes
     let mut recon = Reconstructor::new(&config.geometry, model)?;
     let mut gps = GpsSensor::new(&config.sim.gps, seed ^ 0x6770_7300)?;
     let mut imu = Imu::new(&config.sim.imu, seed ^ 0x1307);
+    let mut encoder = options
+        .text
+        .as_ref()
+        .map(|text| {
+            SimImageEncoder::new(
+                &world,
+                text.as_ref(),
+                &config.perception,
+                &config.sim.image_encoder,
+                seed,
+            )
+        })
+        .transpose()?;
+    let mut features = PatchFeatures::default();
     let stride = config.geometry.cloud_stride_px.max(1);
     let (mut truth, mut truth_colors) = (Vec::new(), Vec::new());
     let mut truth_centres = Vec::with_capacity(poses.len());
@@ -126,7 +164,15 @@ pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconRes
         let hint =
             camera.world_from_camera(&world_from_body(hint_position.as_vec3(), measured_attitude));
         let rgb = Arc::new(frame.rgb.as_flattened().to_vec());
+        let descriptor = match &mut encoder {
+            Some(encoder) => {
+                encoder.encode(&frame, &mut features)?;
+                place_descriptor(&features)
+            }
+            None => None,
+        };
         let geometry_frame = GeometryFrame {
+            descriptor,
             stamp_ns: pose.t_ns,
             width: frame.width,
             height: frame.height,
@@ -138,6 +184,7 @@ pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconRes
         }
         recon.push(geometry_frame, isometry(&hint))?;
     }
+    recon.close_pending_loops()?;
     let (cloud, colors) = recon.world_cloud()?;
     let estimated = recon.camera_poses()?;
     let (mut from, mut to) = (Vec::new(), Vec::new());
@@ -164,6 +211,7 @@ pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconRes
         seed,
         variant: options.variant,
         label: options.variant.label(),
+        pattern: options.pattern,
         survey_length_m: survey::path_length(&corners) * options.fraction.clamp(0.0, 1.0),
         frames: poses.len(),
         scores,

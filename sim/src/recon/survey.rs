@@ -38,6 +38,44 @@ pub fn survey_lines(world: &World) -> Vec<Vec2> {
     corners
 }
 
+/// What the survey flies.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SurveyPattern {
+    /// The paper's lawnmower ([`survey_lines`]): its lanes overlap by 10 % and never
+    /// revisit a place, so loop closure finds nothing to close.
+    Lawnmower,
+    /// Out along the world's centre line for `leg_m`, then back 10 m beside it: every place
+    /// is seen again after the whole leg, for loop closure to close.
+    OutAndBack { leg_m: f32 },
+}
+
+impl SurveyPattern {
+    pub fn corners(&self, world: &World) -> Vec<Vec2> {
+        match *self {
+            Self::Lawnmower => survey_lines(world),
+            Self::OutAndBack { leg_m } => out_and_back(world, leg_m),
+        }
+    }
+}
+
+/// Offset of the way back from the way out, metres (a sixth of the footprint's width).
+const RETURN_OFFSET_M: f32 = 10.0;
+
+fn out_and_back(world: &World, leg_m: f32) -> Vec<Vec2> {
+    let b = world.bounds();
+    let margin = 20.0;
+    let leg = leg_m.clamp(0.0, (b.size().x - 2.0 * margin).max(0.0));
+    let y = (b.min.y + b.max.y) / 2.0 - RETURN_OFFSET_M / 2.0;
+    let x0 = (b.min.x + b.max.x) / 2.0 - leg / 2.0;
+    vec![
+        Vec2::new(x0, y),
+        Vec2::new(x0 + leg, y),
+        Vec2::new(x0 + leg, y + RETURN_OFFSET_M),
+        Vec2::new(x0, y + RETURN_OFFSET_M),
+    ]
+}
+
 /// Length of a polyline, metres.
 pub fn path_length(corners: &[Vec2]) -> f32 {
     corners.windows(2).map(|w| w[0].distance(w[1])).sum()

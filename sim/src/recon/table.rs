@@ -3,8 +3,10 @@
 
 use std::fmt::Write as _;
 use std::path::Path;
+use std::sync::Arc;
 
 use halo_tasks::config::HaloConfig;
+use halo_tasks::perception::TextEncoder;
 
 use super::{ReconOptions, ReconResult, ReconVariant, run_recon};
 use crate::SimError;
@@ -48,6 +50,7 @@ pub fn run_table1(
     worlds: &[&str],
     fraction: f32,
     out: &Path,
+    text: Option<Arc<dyn TextEncoder>>,
     mut progress: impl FnMut(&ReconResult),
 ) -> Result<Vec<ReconResult>, SimError> {
     let mut results = Vec::new();
@@ -62,6 +65,9 @@ pub fn run_table1(
                 &config,
                 &ReconOptions {
                     variant,
+                    pattern: super::SurveyPattern::Lawnmower,
+                    loops: true,
+                    text: text.clone(),
                     fraction,
                     out_dir: Some(dir),
                 },

@@ -193,16 +193,17 @@ pub fn build(
     if learned {
         let (state, errors, observations) =
             (Arc::clone(state), Arc::clone(errors), observations.clone());
-        let latency_ns = ms_to_ns(config.geometry.modelled_latency_ms);
         graph.event(
             spec("reconstruct", &t.reconstruct)?,
             &reconstruct_trigger,
             move |ctx: &mut JobContext<'_>| {
                 guarded(&state, &errors, ctx, |s, ctx| {
+                    let mut network_ms = 0.0;
                     while let Some(observation) = perceived.pop(ctx.start_ns()) {
                         let done = s.reconstruct(observation.value)?;
-                        if done.batch_ran {
-                            ctx.set_modelled_exec_ns(latency_ns);
+                        network_ms += done.network_ms;
+                        if network_ms > 0.0 {
+                            ctx.set_modelled_exec_ns(ms_to_ns(network_ms));
                         }
                         for ready in done.ready {
                             observations.push(ctx.publish_ns(), ready);

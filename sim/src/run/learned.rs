@@ -8,6 +8,7 @@ use std::sync::Arc;
 
 use halo_tasks::config::HaloConfig;
 use halo_tasks::geometry::{GeometryFrame, GeometryReport, Reconstructor};
+use halo_tasks::perception::place_descriptor;
 
 use super::state::Observation;
 use crate::conversions::{isometry, vector};
@@ -16,6 +17,9 @@ use crate::{Intrinsics, SimError};
 
 pub struct LearnedGeometry {
     reconstructor: Reconstructor,
+    /// `geometry.modelled_latency_ms`, for a batch of `steady_frames` (new + overlap).
+    batch_ms: f64,
+    steady_frames: f64,
     /// The simulated network renders the world itself and finds each frame by its stamp.
     store: Option<FrameStore>,
     waiting: BTreeMap<u64, Arc<Observation>>,
@@ -34,8 +38,9 @@ impl std::fmt::Debug for LearnedGeometry {
 pub struct Reconstructed {
     /// Observations with metric geometry, in stamp order, ready to fuse.
     pub ready: Vec<Arc<Observation>>,
-    /// A batch went through the network (the job's modelled latency is the network's).
-    pub batch_ran: bool,
+    /// Modelled network time of what ran (a batch, or a loop-closure batch), milliseconds:
+    /// the job's modelled latency is the network's.
+    pub network_ms: f64,
 }
 
 impl LearnedGeometry {
@@ -43,6 +48,10 @@ impl LearnedGeometry {
         let (model, store) = f3dr_model(config, intrinsics)?;
         Ok(Self {
             reconstructor: Reconstructor::new(&config.geometry, model)?,
+            batch_ms: config.geometry.modelled_latency_ms,
+            steady_frames: f64::from(
+                config.geometry.new_frames_per_batch + config.geometry.overlap_frames,
+            ),
             store,
             waiting: BTreeMap::new(),
         })
@@ -64,12 +73,13 @@ impl LearnedGeometry {
             height: frame.height,
             rgb: Arc::new(frame.rgb.as_flattened().to_vec()),
             gps_in_world: captured.gps_fix.map(|f| vector(f.position_in_world)),
+            descriptor: place_descriptor(&observation.features),
         };
         let hint = isometry(&captured.world_from_camera_estimate);
         self.waiting.insert(frame.t_ns, Arc::clone(&observation));
-        let batches_before = self.reconstructor.batches();
+        let before = self.reconstructor.report();
         let metric = self.reconstructor.push(geometry_frame, hint)?;
-        let batch_ran = self.reconstructor.batches() > batches_before;
+        let network_ms = self.network_ms(&before, &self.reconstructor.report());
         let mut ready = Vec::with_capacity(metric.len());
         for m in metric {
             // Overlap frames come back once per batch they are in: fused the first time.
@@ -86,6 +96,19 @@ impl LearnedGeometry {
                 geometry: Some(m),
             }));
         }
-        Ok(Reconstructed { ready, batch_ran })
+        Ok(Reconstructed { ready, network_ms })
+    }
+
+    /// A batch takes `batch_ms`; a loop batch (the keyframe and its candidates) the share of
+    /// it its frame count is of a steady batch's (the network's cost grows with frames).
+    fn network_ms(&self, before: &GeometryReport, after: &GeometryReport) -> f64 {
+        let batches = (after.batches - before.batches) as f64;
+        let loop_frames = if after.loop_batches > before.loop_batches {
+            (after.loop_batches - before.loop_batches + after.loop_candidates
+                - before.loop_candidates) as f64
+        } else {
+            0.0
+        };
+        self.batch_ms * (batches + loop_frames / self.steady_frames)
     }
 }

@@ -278,7 +278,7 @@ impl MissionState {
             Some(learned) => learned.push(observation),
             None => Ok(Reconstructed {
                 ready: vec![observation],
-                batch_ran: false,
+                network_ms: 0.0,
             }),
         }
     }

@@ -127,7 +127,8 @@ mod tests {
         let found = keys(
             "[geometry]\nfirst_batch_frames = 3\noverlap_frames = 3\n\
              confidence_drop_percentile = 120\nmodelled_latency_ms = -1\n\
-             [geometry.icp]\nstages_m = []\n[geometry.pose_graph]\ngps_sigma_m = 0\n\
+             [geometry.icp]\nstages_m = []\n[geometry.pose_graph]\ngps_vertical_sigma_m = 0\n\
+             [geometry.loop_closure]\nmax_descriptor_distance = 3\n\
              [sim.f3dr]\nrotation_sigma_deg = nan\noutlier_fraction = 2\n",
         );
         for key in [
@@ -135,7 +136,8 @@ mod tests {
             "geometry.confidence_drop_percentile",
             "geometry.modelled_latency_ms",
             "geometry.icp.stages_m",
-            "geometry.pose_graph.gps_sigma_m",
+            "geometry.pose_graph.gps_vertical_sigma_m",
+            "geometry.loop_closure.max_descriptor_distance",
             "sim.f3dr.rotation_sigma_deg",
             "sim.f3dr.outlier_fraction",
         ] {

@@ -2,6 +2,7 @@ use serde::{Deserialize, Serialize};
 
 use super::check::{Checker, Validate};
 use super::f3dr_model::F3drModelConfig;
+use super::loop_closure::LoopClosureConfig;
 
 /// The learned-geometry pipeline (HALO's mapper settings, REFERENCE.md), used when
 /// `mapping.geometry = "f3dr"` and by `halo recon`.
@@ -39,6 +40,7 @@ pub struct GeometryConfig {
     pub model: F3drModelConfig,
     pub icp: IcpConfig,
     pub pose_graph: PoseGraphConfig,
+    pub loop_closure: LoopClosureConfig,
 }
 
 impl Default for GeometryConfig {
@@ -59,6 +61,7 @@ impl Default for GeometryConfig {
             model: F3drModelConfig::default(),
             icp: IcpConfig::default(),
             pose_graph: PoseGraphConfig::default(),
+            loop_closure: LoopClosureConfig::default(),
         }
     }
 }
@@ -109,11 +112,17 @@ pub struct PoseGraphConfig {
     /// so loose that GPS noise bends the trajectory (metres of vertical error): 0.01 rad.
     pub f3dr_rotation_sigma_rad: f64,
     pub f3dr_translation_sigma_m: f64,
-    /// The same for colored-ICP relative poses.
+    /// The same for colored-ICP relative poses: 0.03 rad and 0.3 m. As tight as F3DR's
+    /// (HALO's 0.1 for all six is as tight in translation) the ICP factors out-voted the
+    /// better F3DR poses over the forest's canopy; measured on `halo recon --world forest`,
+    /// Chamfer 2.14 -> 1.74 m with GPS, 1.17 -> 0.66 m without (0.6 of the survey).
     pub icp_rotation_sigma_rad: f64,
     pub icp_translation_sigma_m: f64,
-    /// GPS position prior per submap, metres (rotation free).
-    pub gps_sigma_m: f64,
+    /// GPS position prior per submap, metres (rotation free). HALO uses 3 m on all three
+    /// axes; a receiver's vertical error is about twice its horizontal (the simulated one's
+    /// defaults are 1.5 m / 3 m), so east and north share one sigma and up has its own.
+    pub gps_horizontal_sigma_m: f64,
+    pub gps_vertical_sigma_m: f64,
     /// Huber threshold on GPS priors, in sigmas.
     pub gps_huber_sigmas: f64,
     /// Chi-square gate: a fix is an outlier when less likely than this against the estimate.
@@ -127,9 +136,10 @@ impl Default for PoseGraphConfig {
             anchor_sigma: 1e-6,
             f3dr_rotation_sigma_rad: 0.01,
             f3dr_translation_sigma_m: 0.1,
-            icp_rotation_sigma_rad: 0.01,
-            icp_translation_sigma_m: 0.1,
-            gps_sigma_m: 3.0,
+            icp_rotation_sigma_rad: 0.03,
+            icp_translation_sigma_m: 0.3,
+            gps_horizontal_sigma_m: 1.5,
+            gps_vertical_sigma_m: 3.0,
             gps_huber_sigmas: 1.345,
             gps_gate_probability: 0.999,
             max_iterations: 30,
@@ -193,6 +203,7 @@ impl Validate for GeometryConfig {
         check.section("model", &self.model);
         check.section("icp", &self.icp);
         check.section("pose_graph", &self.pose_graph);
+        check.section("loop_closure", &self.loop_closure);
     }
 }
 
@@ -256,7 +267,12 @@ impl Validate for PoseGraphConfig {
             self.icp_translation_sigma_m,
             "metres",
         );
-        check.positive("gps_sigma_m", self.gps_sigma_m, "metres");
+        check.positive(
+            "gps_horizontal_sigma_m",
+            self.gps_horizontal_sigma_m,
+            "metres",
+        );
+        check.positive("gps_vertical_sigma_m", self.gps_vertical_sigma_m, "metres");
         check.positive("gps_huber_sigmas", self.gps_huber_sigmas, "sigmas");
         check.within(
             "gps_gate_probability",

@@ -37,7 +37,8 @@ pub(super) enum FactorSpec {
     Gps {
         node: u32,
         position_in_world: Vector3<f64>,
-        sigma_m: f64,
+        /// Per axis (east, north, up).
+        sigma_m: Vector3<f64>,
     },
 }
 
@@ -76,7 +77,9 @@ pub(super) fn build_graph(factors: &[FactorSpec], params: &PoseGraphParams) -> G
                 position_in_world,
                 sigma_m,
             } => FactorBuilder::new1(GpsPositionResidual::new(*position_in_world), X(*node))
-                .noise(GaussianNoise::<3>::from_scalar_sigma(*sigma_m))
+                .noise(GaussianNoise::<3>::from_diag_sigmas(
+                    sigma_m.x, sigma_m.y, sigma_m.z,
+                ))
                 .robust(Huber::new(params.gps_huber_k))
                 .build(),
         };

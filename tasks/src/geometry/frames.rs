@@ -17,6 +17,10 @@ pub struct GeometryFrame {
     pub rgb: Arc<Vec<u8>>,
     /// The fix at the frame, world metres (x east, y north, z up); `None` in a dropout.
     pub gps_in_world: Option<Vector3<f64>>,
+    /// Place descriptor for loop-closure candidates
+    /// ([`place_descriptor`](crate::perception::place_descriptor) of the encoder's patch
+    /// features); `None` without an encoder, when candidates are chosen by position alone.
+    pub descriptor: Option<Vec<f32>>,
 }
 
 /// A frame with metric depth and its pose in the world, ready to fuse into the map.

@@ -13,13 +13,13 @@ use crate::Error;
 
 type Result<T> = std::result::Result<T, Error>;
 
-/// One GPS fix in the world frame with its isotropic 1-sigma, metres.
+/// One GPS fix in the world frame with its 1-sigma per axis, metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GpsFix {
     /// Antenna position, world ENU metres (after GPS scaling).
     pub position_in_world: Vector3<f64>,
-    /// Isotropic standard deviation of the fix, metres.
-    pub sigma_m: f64,
+    /// Standard deviation of the fix per axis (east, north, up), metres.
+    pub sigma_m: Vector3<f64>,
 }
 
 /// Gate tuning.
@@ -140,7 +140,7 @@ impl GpsGate {
     }
 }
 
-/// `d^2 = nu^T S^-1 nu`, `nu = fix - estimate`, `S = P + sigma^2 I`.
+/// `d^2 = nu^T S^-1 nu`, `nu = fix - estimate`, `S = P + diag(sigma^2)`.
 pub fn mahalanobis_sq(
     estimated_position: &Vector3<f64>,
     estimate_cov: &Matrix3<f64>,
@@ -157,10 +157,10 @@ pub fn mahalanobis_sq(
             fix.position_in_world
         )));
     }
-    if !(fix.sigma_m.is_finite() && fix.sigma_m > 0.0) {
+    if !fix.sigma_m.iter().all(|s| s.is_finite() && *s > 0.0) {
         return Err(Error::Geometry(format!(
-            "GPS gate: sigma must be > 0 and finite, got {}",
-            fix.sigma_m
+            "GPS gate: sigma must be > 0 and finite, got {:?}",
+            fix.sigma_m.as_slice()
         )));
     }
     if !estimate_cov.iter().all(|v| v.is_finite()) {
@@ -169,7 +169,7 @@ pub fn mahalanobis_sq(
         ));
     }
     let innovation = fix.position_in_world - estimated_position;
-    let s = estimate_cov + Matrix3::from_diagonal_element(fix.sigma_m * fix.sigma_m);
+    let s = estimate_cov + Matrix3::from_diagonal(&fix.sigma_m.component_mul(&fix.sigma_m));
     let s = 0.5 * (s + s.transpose());
     let chol = s.cholesky().ok_or_else(|| {
         Error::Geometry("GPS gate: innovation covariance is not positive definite".into())
@@ -209,11 +209,11 @@ mod tests {
         let cov = Matrix3::from_diagonal_element(1.0);
         let far = GpsFix {
             position_in_world: Vector3::new(100.0, 0.0, 0.0),
-            sigma_m: 3.0,
+            sigma_m: Vector3::repeat(3.0),
         };
         let near = GpsFix {
             position_in_world: Vector3::new(1.0, -1.0, 0.5),
-            sigma_m: 3.0,
+            sigma_m: Vector3::repeat(3.0),
         };
         assert!(matches!(
             gate.check(&estimate, &cov, Some(&near)).unwrap(),
@@ -266,14 +266,14 @@ mod tests {
         let mut gate = GpsGate::new(GpsGateParams::default()).unwrap();
         let fix = GpsFix {
             position_in_world: Vector3::zeros(),
-            sigma_m: 0.0,
+            sigma_m: Vector3::new(3.0, 3.0, 0.0),
         };
         let err = gate
             .check(&Vector3::zeros(), &Matrix3::identity(), Some(&fix))
             .unwrap_err();
         assert!(err.to_string().contains("sigma must be > 0"), "{err}");
         let fix = GpsFix {
-            sigma_m: 3.0,
+            sigma_m: Vector3::repeat(3.0),
             ..fix
         };
         let err = gate

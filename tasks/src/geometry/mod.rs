@@ -14,6 +14,7 @@ mod factrs_glue;
 mod frames;
 mod gps_gate;
 pub mod icp;
+mod loop_closure;
 mod pose_graph;
 #[cfg(test)]
 mod pose_graph_tests;
@@ -24,6 +25,7 @@ mod scale;
 pub use batcher::{Batch, Batcher};
 pub use frames::{GeometryFrame, MetricFrame, point_in_camera};
 pub use gps_gate::{GpsCounts, GpsDecision, GpsFix, GpsGate, GpsGateParams};
+pub use loop_closure::{Keyframe, LoopCloser};
 pub use pose_graph::{
     BetweenKind, NodeId, PoseGraph, PoseGraphParams, Sigmas6, SolveReport, Termination,
 };

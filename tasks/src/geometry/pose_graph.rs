@@ -66,8 +66,8 @@ pub struct PoseGraphParams {
     pub icp_sigma: Sigmas6,
     /// Sigmas of loop-closure between factors.
     pub loop_sigma: Sigmas6,
-    /// Default isotropic GPS position sigma, metres.
-    pub gps_sigma_m: f64,
+    /// Default GPS position sigma per axis (east, north, up), metres.
+    pub gps_sigma_m: Vector3<f64>,
     /// Huber threshold on the whitened GPS residual norm, in sigmas.
     pub gps_huber_k: f64,
     /// LM iteration cap per `optimize` call.
@@ -85,7 +85,7 @@ impl Default for PoseGraphParams {
             f3dr_sigma: [0.1; 6],
             icp_sigma: [0.1; 6],
             loop_sigma: [0.1; 6],
-            gps_sigma_m: 3.0,
+            gps_sigma_m: Vector3::repeat(3.0),
             gps_huber_k: 1.345,
             max_iterations: 100,
             relative_tolerance: 1e-6,
@@ -100,7 +100,7 @@ impl PoseGraphParams {
         check_sigmas("f3dr_sigma", &self.f3dr_sigma)?;
         check_sigmas("icp_sigma", &self.icp_sigma)?;
         check_sigmas("loop_sigma", &self.loop_sigma)?;
-        check_sigma("gps_sigma_m", self.gps_sigma_m)?;
+        check_sigmas("gps_sigma_m", self.gps_sigma_m.as_slice())?;
         // Infinite k is allowed: it turns Huber into plain least squares.
         if self.gps_huber_k.is_nan() || self.gps_huber_k <= 0.0 {
             return Err(geo(format!(
@@ -292,16 +292,26 @@ impl PoseGraph {
 
     /// Adds a GPS position prior with the default sigma (translation only).
     pub fn add_gps_prior(&mut self, node: NodeId, position_in_world: Vector3<f64>) -> Result<()> {
-        self.add_gps_prior_with_sigma(node, position_in_world, self.params.gps_sigma_m)
+        self.add_gps_prior_with_sigmas(node, position_in_world, self.params.gps_sigma_m)
     }
 
-    /// Adds a GPS position prior with its own isotropic sigma in metres (e.g.
-    /// from the receiver's HDOP).
+    /// Adds a GPS position prior with its own isotropic sigma in metres.
     pub fn add_gps_prior_with_sigma(
         &mut self,
         node: NodeId,
         position_in_world: Vector3<f64>,
         sigma_m: f64,
+    ) -> Result<()> {
+        self.add_gps_prior_with_sigmas(node, position_in_world, Vector3::repeat(sigma_m))
+    }
+
+    /// Adds a GPS position prior with a sigma per axis (east, north, up) in metres (e.g.
+    /// from the receiver's HDOP and VDOP).
+    pub fn add_gps_prior_with_sigmas(
+        &mut self,
+        node: NodeId,
+        position_in_world: Vector3<f64>,
+        sigma_m: Vector3<f64>,
     ) -> Result<()> {
         self.check_node(node)?;
         if !position_in_world.iter().all(|v| v.is_finite()) {
@@ -309,7 +319,7 @@ impl PoseGraph {
                 "non-finite GPS position on node {node}: {position_in_world:?}"
             )));
         }
-        check_sigma(&format!("GPS sigma on node {node}"), sigma_m)?;
+        check_sigmas(&format!("GPS sigma on node {node}"), sigma_m.as_slice())?;
         self.factors.push(FactorSpec::Gps {
             node: node.0,
             position_in_world,
@@ -333,7 +343,7 @@ impl PoseGraph {
         let predicted = self.world_from_submap(node)?.translation.vector;
         let decision = gate.check(&predicted, estimate_position_cov, fix.as_ref())?;
         if let (GpsDecision::Accepted { .. }, Some(fix)) = (&decision, fix) {
-            self.add_gps_prior_with_sigma(node, fix.position_in_world, fix.sigma_m)?;
+            self.add_gps_prior_with_sigmas(node, fix.position_in_world, fix.sigma_m)?;
         }
         Ok(decision)
     }

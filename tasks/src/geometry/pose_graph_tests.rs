@@ -264,7 +264,7 @@ fn incremental_run(
         }
         let fix = (!dropouts.contains(&i)).then_some(GpsFix {
             position_in_world: fix,
-            sigma_m: GPS_SIGMA_M,
+            sigma_m: Vector3::repeat(GPS_SIGMA_M),
         });
         // Prediction uncertainty: previous optimised pose (~1 m) plus the
         // F3DR step (2 % of 10 m), generously rounded up.
@@ -274,7 +274,7 @@ fn incremental_run(
             (Some(_), _) | (None, None) => graph.add_gps_prior_gated(&mut gate, node, fix, &cov),
             // No gate: every fix becomes a prior (Huber / L2 alone).
             (None, Some(fix)) => graph
-                .add_gps_prior_with_sigma(node, fix.position_in_world, fix.sigma_m)
+                .add_gps_prior_with_sigmas(node, fix.position_in_world, fix.sigma_m)
                 .map(|()| GpsDecision::Accepted {
                     mahalanobis_sq: f64::NAN,
                     forced: false,
@@ -413,7 +413,7 @@ fn bad_input_is_rejected_with_reason() {
     ));
     assert!(e.contains("sigma must be > 0"), "{e}");
     let bad = PoseGraphParams {
-        gps_sigma_m: 0.0,
+        gps_sigma_m: Vector3::new(3.0, 3.0, 0.0),
         ..PoseGraphParams::default()
     };
     let e = PoseGraph::new(bad).unwrap_err().to_string();

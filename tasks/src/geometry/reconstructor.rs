@@ -6,6 +6,10 @@
 //! submap's last (started from that factor) and, when the gate keeps it, adds a parallel
 //! factor. The GPS fix at the submap's first frame, if the chi-square gate passes it, is a
 //! position prior. Levenberg-Marquardt runs after every submap.
+//!
+//! Each submap's first frame is a keyframe for loop closure ([`LoopCloser`]). Its search
+//! runs on the next frame that completes no batch, so one push runs at most one network
+//! batch (onboard the reconstruct task's deadline holds one, not two).
 
 use std::sync::Arc;
 
@@ -19,6 +23,7 @@ use super::frames::{
 };
 use super::gps_gate::{GpsDecision, GpsFix, GpsGate, GpsGateParams};
 use super::icp::{ColoredIcpParams, IcpGate, IcpStage, Verdict, accept, colored_icp};
+use super::loop_closure::{Keyframe, LoopCloser};
 use super::pose_graph::{BetweenKind, NodeId, PoseGraph, PoseGraphParams};
 use super::report::GeometryReport;
 use super::scale::{ScaleEstimator, median_depth, median_depth_ratio_over};
@@ -71,6 +76,11 @@ pub struct Reconstructor {
     first_hint: Option<Isometry3<f64>>,
     /// The current submap's pose along the chain of F3DR relative poses alone (for scale).
     chain: Isometry3<f64>,
+    loops: LoopCloser,
+    /// The newest keyframe, until a push without a batch closes its loops.
+    pending_loop: Option<Keyframe>,
+    /// Path flown along the submap chain, metres (the loop gate's drift grows with it).
+    path_m: f64,
 }
 
 impl std::fmt::Debug for Reconstructor {
@@ -89,7 +99,11 @@ impl Reconstructor {
             anchor_sigma: p.anchor_sigma,
             f3dr_sigma: sigmas(p.f3dr_rotation_sigma_rad, p.f3dr_translation_sigma_m),
             icp_sigma: sigmas(p.icp_rotation_sigma_rad, p.icp_translation_sigma_m),
-            gps_sigma_m: p.gps_sigma_m,
+            loop_sigma: sigmas(
+                config.loop_closure.rotation_sigma_rad,
+                config.loop_closure.translation_sigma_m,
+            ),
+            gps_sigma_m: gps_sigmas(p),
             gps_huber_k: p.gps_huber_sigmas,
             max_iterations: p.max_iterations as usize,
             ..PoseGraphParams::default()
@@ -113,7 +127,13 @@ impl Reconstructor {
             min_information_ratio: icp.min_information_ratio,
             ..IcpGate::default()
         };
+        let mut loop_closure = config.loop_closure.clone();
+        // Without the graph there is nothing a closure could correct.
+        loop_closure.enabled &= config.use_pose_graph;
         Ok(Self {
+            loops: LoopCloser::new(&loop_closure, config.use_gps),
+            pending_loop: None,
+            path_m: 0.0,
             batcher: Batcher::new(
                 config.first_batch_frames as usize,
                 config.new_frames_per_batch as usize,
@@ -152,15 +172,31 @@ impl Reconstructor {
     ) -> Result<Vec<MetricFrame>, Error> {
         self.first_hint.get_or_insert(world_from_camera_hint);
         self.report.frames += 1;
-        match self.batcher.push(frame) {
+        let batch = self.batcher.push(frame);
+        // With one new frame per batch there is no free push: the keyframe closes first.
+        self.close_pending_loops()?;
+        match batch {
             Some(batch) => self.add_batch(&batch),
             None => Ok(Vec::new()),
         }
     }
 
-    /// Batches reconstructed so far.
-    pub fn batches(&self) -> u64 {
-        self.report.batches
+    /// Runs the loop search the newest keyframe is still waiting for (at the end of a run).
+    pub fn close_pending_loops(&mut self) -> Result<(), Error> {
+        let Some(keyframe) = self.pending_loop.take() else {
+            return Ok(());
+        };
+        let added = self.loops.close(
+            keyframe,
+            self.model.as_mut(),
+            &mut self.graph,
+            &mut self.report,
+        )?;
+        if added > 0 && self.config.use_pose_graph {
+            let report = self.graph.optimize()?;
+            self.report.count_solve(report.iterations as u64);
+        }
+        Ok(())
     }
 
     pub fn report(&self) -> GeometryReport {
@@ -339,6 +375,7 @@ impl Reconstructor {
             let node = self.graph.add_node(hint)?;
             self.add_gps(node, first.gps_in_world, 0.0)?;
             self.report.submaps += 1;
+            self.add_loops(node, first, &recs[0])?;
             return Ok(node);
         };
         // The previous batch placed this submap's first camera.
@@ -356,16 +393,38 @@ impl Reconstructor {
         if self.config.icp.enabled {
             self.add_icp(previous, node, &batch.frames[0], &recs[0], prev_from_this)?;
         }
-        self.add_gps(
-            node,
-            first.gps_in_world,
-            prev_from_this.translation.vector.norm(),
-        )?;
+        let baseline_m = prev_from_this.translation.vector.norm();
+        self.add_gps(node, first.gps_in_world, baseline_m)?;
+        self.path_m += baseline_m;
+        self.add_loops(node, first, &recs[0])?;
         if self.config.use_pose_graph {
             let report = self.graph.optimize()?;
             self.report.count_solve(report.iterations as u64);
         }
         Ok(node)
+    }
+
+    /// Makes the new submap `node` (its first frame `first`, metric `rec`) the keyframe
+    /// whose loops the next push closes.
+    fn add_loops(
+        &mut self,
+        node: NodeId,
+        first: &GeometryFrame,
+        rec: &FrameReconstruction,
+    ) -> Result<(), Error> {
+        let Some(median_depth_m) = median_depth(&rec.depth, 7) else {
+            return Ok(());
+        };
+        let keyframe = Keyframe {
+            submap: self.submaps.len(),
+            node,
+            frame: first.clone(),
+            median_depth_m,
+            path_m: self.path_m,
+        };
+        self.close_pending_loops()?;
+        self.pending_loop = Some(keyframe);
+        Ok(())
     }
 
     /// The scale that puts the frame's median depth at `nominal_depth_m`.
@@ -428,11 +487,11 @@ impl Reconstructor {
         if !self.config.use_gps {
             return Ok(());
         }
-        let sigma = self.config.pose_graph.gps_sigma_m;
+        let sigma = gps_sigmas(&self.config.pose_graph);
         // The estimate is the previous node (held to about the GPS sigma) plus a relative
         // pose whose error grows with its length.
         let drift = 0.5 + 0.1 * baseline_m;
-        let cov = Matrix3::identity() * (sigma * sigma + drift * drift);
+        let cov = Matrix3::from_diagonal(&sigma.map(|s| s * s + drift * drift));
         let fix = fix
             .filter(|p| p.iter().all(|v| v.is_finite()))
             .map(|p| GpsFix {
@@ -528,6 +587,15 @@ impl Reconstructor {
                 self.icp_cloud(&batch.frames[last], &recs[last], &submap_from_camera[last])
             });
     }
+}
+
+/// East, north, up.
+fn gps_sigmas(p: &crate::config::PoseGraphConfig) -> Vector3<f64> {
+    Vector3::new(
+        p.gps_horizontal_sigma_m,
+        p.gps_horizontal_sigma_m,
+        p.gps_vertical_sigma_m,
+    )
 }
 
 /// factrs's tangent order: rotation first.

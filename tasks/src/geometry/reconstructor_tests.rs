@@ -59,6 +59,7 @@ fn frame(i: u64) -> GeometryFrame {
         rgb: Arc::new(vec![128; 8 * 6 * 3]),
         // Truly 2 m apart: the scale is 2 per unit.
         gps_in_world: Some(Vector3::new(2.0 * i as f64, 0.0, 20.0)),
+        descriptor: None,
     }
 }
 

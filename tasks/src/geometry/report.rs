@@ -23,6 +23,17 @@ pub struct GeometryReport {
     pub gps_accepted: u64,
     pub gps_rejected_outliers: u64,
     pub gps_dropouts: u64,
+    /// Keyframe pairs proposed for loop closure (by position and descriptor).
+    pub loop_candidates: u64,
+    /// Keyframes near enough but whose descriptors were too far to propose.
+    pub loop_looked_unlike: u64,
+    /// Network batches run for loop closure (one per submap with candidates).
+    pub loop_batches: u64,
+    pub loop_kept: u64,
+    /// The pair's relative pose disagreed with the estimate beyond the drift tolerance.
+    pub loop_rejected_inconsistent: u64,
+    /// The network or the scale failed on the pair.
+    pub loop_failed: u64,
     pub solves: u64,
     pub solver_iterations: u64,
 }

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use super::state::GatedFrame;
 use crate::Error;
 use crate::geometry::{GeometryFrame, GeometryReport, MetricFrame, Reconstructor};
-use crate::perception::PatchFeatures;
+use crate::perception::{PatchFeatures, place_descriptor};
 
 /// Frames made metric, with their features.
 pub type Ready = Vec<(MetricFrame, PatchFeatures)>;
@@ -39,6 +39,7 @@ impl Reconstruction {
             height: frame.height,
             rgb: std::sync::Arc::clone(&frame.rgb),
             gps_in_world: gated.gps_in_world,
+            descriptor: place_descriptor(&features),
         };
         self.waiting.insert(frame.t_ns, features);
         let metric = self

@@ -46,4 +46,13 @@ pub trait DepthPoseModel: Send {
         images: &[BatchImage<'_>],
         out: &mut Vec<FrameReconstruction>,
     ) -> Result<(), Error>;
+
+    /// The frame at `stamp_ns` is a loop-closure keyframe: it may come back in a later batch
+    /// (a pair with a new frame). Backends that look frames up by stamp (the simulator's)
+    /// keep it until [`release_frame`](Self::release_frame); the others get the image in
+    /// the batch and do nothing.
+    fn hold_frame(&mut self, _stamp_ns: u64) {}
+
+    /// The keyframe at `stamp_ns` will not come back.
+    fn release_frame(&mut self, _stamp_ns: u64) {}
 }

@@ -10,6 +10,7 @@
 
 mod cache;
 mod depth_pose;
+mod descriptor;
 mod image;
 mod minilm;
 mod model_file;
@@ -26,6 +27,7 @@ mod vggt_pose;
 
 pub use cache::EmbeddingCache;
 pub use depth_pose::{BatchImage, DepthPoseModel, FrameReconstruction, PinholeIntrinsics};
+pub use descriptor::{descriptor_distance, place_descriptor};
 pub use image::{ImageEncoder, PatchFeatures, RgbImage};
 pub use minilm::MiniLmEncoder;
 pub use model_file::{FETCH_HINT, check_model_file, sha256_file};
