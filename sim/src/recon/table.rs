@@ -100,7 +100,7 @@ pub fn render(results: &[ReconResult]) -> String {
     let mut md = String::from(
         "# Table I: reconstruction (metres; accuracy = RMSE reconstruction->truth, completion = \
          RMSE truth->reconstruction, Chamfer = their mean; aligned by Sim(3) on camera centres, \
-         then ICP)\n\n| world | method | accuracy | completion | Chamfer | ATE | survey m | frames | ICP kept/tried | GPS rejected |\n|---|---|---|---|---|---|---|---|---|---|\n",
+         then ICP)\n\n| world | method | accuracy | completion | Chamfer | ATE | survey m | frames | ICP kept/tried | loops kept/tried | GPS rejected |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut worlds: Vec<&str> = results.iter().map(|r| r.world.as_str()).collect();
     worlds.dedup();
@@ -110,7 +110,7 @@ pub fn render(results: &[ReconResult]) -> String {
             let g = &r.geometry;
             let _ = writeln!(
                 md,
-                "| {world} | halo-rs: {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.0} | {} | {}/{} | {} |",
+                "| {world} | halo-rs: {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.0} | {} | {}/{} | {}/{} | {} |",
                 r.label,
                 s.accuracy_m,
                 s.completion_m,
@@ -120,6 +120,8 @@ pub fn render(results: &[ReconResult]) -> String {
                 r.frames,
                 g.icp_kept,
                 g.icp_attempted,
+                g.loop_kept,
+                g.loop_candidates,
                 g.gps_rejected_outliers
             );
         }
@@ -127,7 +129,7 @@ pub fn render(results: &[ReconResult]) -> String {
             if w == world {
                 let _ = writeln!(
                     md,
-                    "| {world} | paper: {method} (no GPS) | {a:.2} | {c:.2} | {ch:.2} | | | | | |"
+                    "| {world} | paper: {method} (no GPS) | {a:.2} | {c:.2} | {ch:.2} | | | | | | |"
                 );
             }
         }

@@ -361,7 +361,12 @@ fn gate_rejects_outliers_and_counts_dropouts() {
 }
 
 fn two_node_graph() -> PoseGraph {
-    let mut graph = PoseGraph::new(PoseGraphParams::default()).unwrap();
+    two_node_graph_with(PoseGraphParams::default())
+}
+
+/// Node 1 at node 0's (10, 0, 0) by one F3DR between factor.
+fn two_node_graph_with(params: PoseGraphParams) -> PoseGraph {
+    let mut graph = PoseGraph::new(params).unwrap();
     let a = graph.add_node(Isometry3::identity()).unwrap();
     let b = graph
         .add_node(Isometry3::translation(10.0, 0.0, 0.0))
@@ -507,4 +512,26 @@ fn between_pulls_second_node_and_gps_moves_translation_only() {
         "rotation {}",
         est.rotation.angle()
     );
+}
+
+#[test]
+fn a_gps_prior_pulls_hardest_along_its_tightest_axis() {
+    // The between factor puts node 1 at the origin's (10, 0, 0); a fix 2 m off both east
+    // and up, 1 m sigma east and 4 m up, against a 1 m between sigma.
+    let params = PoseGraphParams {
+        f3dr_sigma: [0.01, 0.01, 0.01, 1.0, 1.0, 1.0],
+        gps_huber_k: f64::INFINITY,
+        ..PoseGraphParams::default()
+    };
+    let mut graph = two_node_graph_with(params);
+    let b = NodeId(1);
+    graph
+        .add_gps_prior_with_sigmas(b, Vector3::new(12.0, 0.0, 2.0), Vector3::new(1.0, 1.0, 4.0))
+        .unwrap();
+    graph.optimize().unwrap();
+    let t = graph.world_from_submap(b).unwrap().translation.vector;
+    // Least squares: east moves 2 * 1/(1+1) = 1 m, up 2 * 1/(1+16) = 0.12 m.
+    assert!((t.x - 11.0).abs() < 0.02, "{t}");
+    assert!((t.z - 2.0 / 17.0).abs() < 0.02, "{t}");
+    assert!(t.y.abs() < 1e-6, "{t}");
 }
