@@ -169,3 +169,43 @@ fn a_stamp_never_rendered_is_an_error_naming_it() {
     assert!(e.to_string().contains("t = 99 ns"), "{e}");
     assert!(model.reconstruct(&[], &mut Vec::new()).is_err());
 }
+
+#[test]
+fn a_held_keyframe_outlives_the_window_until_released() {
+    let mut model = SimF3dr::new(&SimF3drConfig::default(), intrinsics(), 3);
+    model.remember(frame(1, 0.0));
+    model.hold_frame(1);
+    // An unknown stamp holds nothing.
+    model.hold_frame(12345);
+    assert_eq!(model.store().held(), 1);
+    let later: Vec<Arc<Frame>> = (0..REMEMBERED_FRAMES as u64 + 5)
+        .map(|k| frame(100 + k, 2.0 * k as f32))
+        .collect();
+    for f in &later {
+        model.remember(Arc::clone(f));
+    }
+    let last = later.last().unwrap().t_ns;
+    let rgb = vec![0u8; 64 * 48 * 3];
+    let image = |stamp_ns| BatchImage {
+        image: RgbImage {
+            width: 64,
+            height: 48,
+            data: &rgb,
+        },
+        stamp_ns,
+    };
+    // The pair (keyframe, newest) reconstructs from the held depth and pose.
+    let mut recs = Vec::new();
+    model
+        .reconstruct(&[image(1), image(last)], &mut recs)
+        .unwrap();
+    assert_eq!(recs.len(), 2);
+    let unit = translation(&recs[1]).length() / (2.0 * (REMEMBERED_FRAMES as f32 + 4.0));
+    assert!(unit > 0.0 && unit.is_finite(), "{unit}");
+    model.release_frame(1);
+    assert_eq!(model.store().held(), 0);
+    let e = model
+        .reconstruct(&[image(1), image(last)], &mut Vec::new())
+        .unwrap_err();
+    assert!(e.to_string().contains("t = 1 ns"), "{e}");
+}
