@@ -3,28 +3,34 @@
 # under qemu-user, with the arm64 lavapipe so the WGSL kernels run too. Also run by .ci/run.
 #
 #   bash scripts/cross-test.sh            # install what is missing, build, test
-#   bash scripts/cross-test.sh --build    # also cargo build --release for the target
+#   bash scripts/cross-test.sh deps       # only install the cross toolchain and arm64 packages
+#   bash scripts/cross-test.sh build      # only build the test binaries (CI: beside another stage)
+#   bash scripts/cross-test.sh test       # only run them
+#   bash scripts/cross-test.sh --build    # all of the above, then cargo build --release
 set -euo pipefail
 repo_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo_root"
 target=aarch64-unknown-linux-gnu
+mode="${1:-all}"
 
-sudo_cmd=()
-[[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
-missing=()
-need() { dpkg -s "$1" >/dev/null 2>&1 || missing+=("$1"); }
-need gcc-aarch64-linux-gnu
-need qemu-user
-need libc6:arm64
-need mesa-vulkan-drivers:arm64
-need libvulkan1:arm64
-if ((${#missing[@]})); then
-    echo "cross-test: installing ${missing[*]}"
-    dpkg --print-foreign-architectures | grep -qx arm64 || "${sudo_cmd[@]}" dpkg --add-architecture arm64
-    "${sudo_cmd[@]}" apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq "${missing[@]}" >/dev/null
-fi
-rustup target list --installed | grep -qx "$target" || rustup target add "$target"
+deps() {
+    sudo_cmd=()
+    [[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
+    missing=()
+    need() { dpkg -s "$1" >/dev/null 2>&1 || missing+=("$1"); }
+    need gcc-aarch64-linux-gnu
+    need qemu-user
+    need libc6:arm64
+    need mesa-vulkan-drivers:arm64
+    need libvulkan1:arm64
+    if ((${#missing[@]})); then
+        echo "cross-test: installing ${missing[*]}"
+        dpkg --print-foreign-architectures | grep -qx arm64 || "${sudo_cmd[@]}" dpkg --add-architecture arm64
+        "${sudo_cmd[@]}" apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq "${missing[@]}" >/dev/null
+    fi
+    rustup target list --installed | grep -qx "$target" || rustup target add "$target"
+}
 
 # Linker and runner for the target. `-L /`: the arm64 packages live in Debian's multiarch
 # paths under /, where the loader and lavapipe's ICD file are; with -L /usr/aarch64-linux-gnu
@@ -69,15 +75,48 @@ skip=(
     --skip a_mission_maps_with_the_learned_geometry
 )
 
-start=$(date +%s)
-# With `cuda`: tract-cuda must build for the Orin, and (no driver under qemu) fall back.
-cargo test --workspace --locked --features cuda --target "$target" --no-run
-built=$(date +%s)
-cargo test --workspace --locked --features cuda --target "$target" --no-fail-fast -- "${skip[@]}"
-tested=$(date +%s)
-echo "cross-test: build $((built - start)) s, tests under qemu $((tested - built)) s"
+# Integration-test binaries every one of whose tests is skipped above are not built at all
+# (recon: three `halo recon` surveys; experiment: the table2 CLI run).
+not_built=(recon experiment)
 
-if [[ "${1:-}" == "--build" ]]; then
-    cargo build --release --locked --features cuda --target "$target"
-    ls -l "target/$target/release/halo"
-fi
+# cargo's target selection: every library, binary and test binary but those above.
+targets() {
+    cargo metadata --no-deps --format-version 1 --locked | python3 -c '
+import json, sys
+skip = set(sys.argv[1:])
+names = sorted({t["name"] for p in json.load(sys.stdin)["packages"] for t in p["targets"]
+                if "test" in t["kind"] and t["name"] not in skip})
+print(" ".join(["--lib", "--bins"] + [f"--test={n}" for n in names]))
+' "${not_built[@]}"
+}
+
+build() {
+    # With `cuda`: tract-cuda must build for the Orin, and (no driver under qemu) fall back.
+    # shellcheck disable=SC2046
+    cargo test --workspace --locked --features cuda --target "$target" --no-run $(targets)
+}
+
+run_tests() {
+    # shellcheck disable=SC2046
+    cargo test --workspace --locked --features cuda --target "$target" --no-fail-fast \
+        $(targets) -- "${skip[@]}"
+}
+
+case "$mode" in
+    deps) deps ;;
+    build) build ;;
+    test) run_tests ;;
+    all | --build)
+        deps
+        start=$(date +%s)
+        build
+        built=$(date +%s)
+        run_tests
+        echo "cross-test: build $(($(date +%s) - start)) s in all, tests under qemu $(($(date +%s) - built)) s"
+        if [[ "$mode" == "--build" ]]; then
+            cargo build --release --locked --features cuda --target "$target"
+            ls -l "${CARGO_TARGET_DIR:-target}/$target/release/halo"
+        fi
+        ;;
+    *) echo "cross-test: usage: cross-test.sh [deps|build|test|--build]" >&2; exit 2 ;;
+esac
