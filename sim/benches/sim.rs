@@ -1,4 +1,5 @@
-//! Render time per frame, world generation time, simulated image encoder time.
+//! Render time per frame (the rasterizer beside the ray caster it replaced), world generation
+//! time.
 
 use std::hint::black_box;
 
@@ -16,25 +17,28 @@ fn render(c: &mut Criterion) {
         let centre = world.bounds().size() * 0.5;
         let pose =
             camera.world_from_camera(&world_from_body(centre.extend(40.0), level_attitude(1.57)));
-        c.bench_function(&format!("render_640x480_{kind}"), |b| {
-            b.iter(|| {
-                camera
-                    .render(black_box(&world), &pose, 0, &mut frame)
-                    .expect("render")
-            })
-        });
         // A pose near a corner, so part of the view is outside the world.
         let corner = camera.world_from_camera(&world_from_body(
             Vec3::new(15.0, 15.0, 40.0),
             level_attitude(0.3),
         ));
-        c.bench_function(&format!("render_640x480_{kind}_corner"), |b| {
-            b.iter(|| {
-                camera
-                    .render(black_box(&world), &corner, 0, &mut frame)
-                    .expect("render")
-            })
-        });
+        for (name, pose) in [("centre", pose), ("corner", corner)] {
+            c.bench_function(&format!("render_640x480_{kind}_{name}"), |b| {
+                b.iter(|| {
+                    camera
+                        .render(black_box(&world), &pose, 0, &mut frame)
+                        .expect("render")
+                })
+            });
+            // The per-pixel ray caster, the renderer before the rasterizer: the baseline.
+            c.bench_function(&format!("ray_cast_640x480_{kind}_{name}"), |b| {
+                b.iter(|| {
+                    camera
+                        .render_ray_cast(black_box(&world), &pose, 0, &mut frame)
+                        .expect("render")
+                })
+            });
+        }
     }
 }
 

@@ -1,4 +1,5 @@
-//! The pinhole camera, its frames, and the nadir camera's ray-cast renderer.
+//! The pinhole camera, its frames, and the nadir camera's renderers (a rasterizer of the
+//! world's columns, and a ray caster for the poses it does not take).
 //!
 //! Frames (all right-handed, metres):
 //! - world: x east, y north, z up (see [`crate::world`]).
@@ -13,12 +14,14 @@
 //! row `r` is at `(u, v) = (c, r)` (OpenCV convention). A point in the camera frame projects to
 //! `u = fx * x / z + cx`, `v = fy * y / z + cy`; depth is `z`, metres along the optical axis.
 
+mod rasterize;
+mod ray_cast;
 mod render;
 
 use glam::{Affine3A, Mat3, Quat, Vec2, Vec3, Vec3A};
 use halo_tasks::config::CameraConfig;
 
-pub use render::Frame;
+pub use render::{Frame, Renderer};
 
 use crate::SimError;
 

@@ -183,3 +183,176 @@ fn pitched_camera_sees_the_horizon_as_no_hit() {
     let bottom = frame.depth_m[frame.index(320, 479)];
     assert!(bottom.is_finite() && bottom > 40.0, "{bottom}");
 }
+
+/// Pixels on which the rasterizer and the ray caster may disagree, as a fraction of the frame,
+/// from poses as a flight has them: rays within about a millimetre of a column's edge, where
+/// the caster's walk (which steps 1e-4 m into each cell) and the rasterizer's edge tests pick
+/// different neighbours (a wall's shading or the next texel's texture). Measured worst over
+/// the poses below: 75 of 307,200 pixels (0.024 %), 6 of them with another depth.
+const MAX_DIFFERING_PIXELS: f64 = 0.0005;
+/// A camera exactly over a texel corner with yaw exactly 0 puts whole lines of pixel rays
+/// exactly through columns' corners and edges: every such ray is a tie that rounding decides,
+/// differently in each renderer (measured 0.46 %). Flights never hold such poses.
+const MAX_DIFFERING_PIXELS_GRID_ALIGNED: f64 = 0.01;
+/// Depth agreement where both see the same texel: rounding only (relative).
+const DEPTH_RELATIVE_TOLERANCE: f32 = 1e-4;
+#[derive(Debug, Default)]
+struct Disagreement {
+    depth: usize,
+    class: usize,
+    instance: usize,
+    rgb: usize,
+    worst_depth_m: f32,
+}
+
+fn compare(a: &Frame, b: &Frame) -> Disagreement {
+    let mut d = Disagreement::default();
+    for k in 0..a.pixel_count() {
+        let (x, y) = (a.depth_m[k], b.depth_m[k]);
+        let same_depth = (x.is_nan() && y.is_nan())
+            || (x - y).abs() <= DEPTH_RELATIVE_TOLERANCE * x.abs().max(y.abs());
+        if !same_depth {
+            d.depth += 1;
+            if x.is_finite() && y.is_finite() {
+                d.worst_depth_m = d.worst_depth_m.max((x - y).abs());
+            } else {
+                d.worst_depth_m = f32::INFINITY;
+            }
+        }
+        d.class += usize::from(a.class[k] != b.class[k]);
+        d.instance += usize::from(a.instance[k] != b.instance[k]);
+        d.rgb += usize::from(a.rgb[k] != b.rgb[k]);
+    }
+    d
+}
+
+#[test]
+fn rasterized_frames_match_the_ray_caster() {
+    let camera = NadirCamera::new(&CameraConfig::default()).unwrap();
+    let (mut fast, mut reference) = (camera.new_frame(), camera.new_frame());
+    let n = fast.pixel_count() as f64;
+    let mut worst = 0.0f64;
+    for kind in [crate::WorldKind::PolyCity, crate::WorldKind::Forest] {
+        let world = World::generate(kind, 1).unwrap();
+        let size = world.bounds().size();
+        let mut poses = Vec::new();
+        for (k, (fx, fy)) in [
+            (0.5131, 0.4967),
+            (0.1, 0.1),
+            (0.9, 0.3),
+            (0.3, 0.85),
+            (0.02, 0.6),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let at = Vec3::new(size.x * fx, size.y * fy, [40.0, 40.0, 55.0, 45.0, 40.0][k]);
+            poses.push(world_from_body(at, level_attitude(0.3 + k as f32 * 1.1)));
+        }
+        // Roll and pitch as a real airframe has them.
+        poses.push(world_from_body(
+            Vec3::new(size.x * 0.4, size.y * 0.6, 40.0),
+            Quat::from_euler(glam::EulerRot::ZYX, 2.0, 0.05, -0.04),
+        ));
+        for body in poses {
+            let pose = camera.world_from_camera(&body);
+            let used = camera.render(&world, &pose, 3, &mut fast).unwrap();
+            assert_eq!(used, Renderer::Rasterized, "{kind} at {pose:?}");
+            camera
+                .render_ray_cast(&world, &pose, 3, &mut reference)
+                .unwrap();
+            let d = compare(&fast, &reference);
+            let differing = d.depth.max(d.class).max(d.instance).max(d.rgb) as f64 / n;
+            println!("{kind} at {}: {d:?}", body.translation);
+            worst = worst.max(differing);
+            assert_eq!(fast.t_ns, 3);
+            assert_eq!(fast.world_from_camera, pose);
+        }
+    }
+    println!(
+        "rasterizer against ray caster: at most {:.5} of pixels differ",
+        worst
+    );
+    assert!(
+        worst <= MAX_DIFFERING_PIXELS,
+        "{worst} of the pixels differ"
+    );
+}
+
+#[test]
+fn grid_aligned_poses_differ_only_on_ties() {
+    let camera = NadirCamera::new(&CameraConfig::default()).unwrap();
+    let (mut fast, mut reference) = (camera.new_frame(), camera.new_frame());
+    let n = fast.pixel_count() as f64;
+    for kind in [crate::WorldKind::PolyCity, crate::WorldKind::Forest] {
+        let world = World::generate(kind, 1).unwrap();
+        let centre = world.bounds().size() * 0.5;
+        let pose =
+            camera.world_from_camera(&world_from_body(centre.extend(40.0), level_attitude(0.0)));
+        camera.render(&world, &pose, 0, &mut fast).unwrap();
+        camera
+            .render_ray_cast(&world, &pose, 0, &mut reference)
+            .unwrap();
+        let d = compare(&fast, &reference);
+        let differing = d.depth.max(d.class).max(d.instance).max(d.rgb) as f64 / n;
+        println!("{kind}, grid-aligned: {d:?}");
+        assert!(
+            differing <= MAX_DIFFERING_PIXELS_GRID_ALIGNED,
+            "{kind}: {d:?}"
+        );
+    }
+}
+
+#[test]
+fn poses_the_rasterizer_does_not_take_are_ray_cast() {
+    let mut raster = flat_world(100.0);
+    raster.fill_rect(
+        Vec2::new(40.0, 40.0),
+        Vec2::new(60.0, 60.0),
+        Paint {
+            class: BUILDING,
+            instance: 2,
+            height_m: 30.0,
+        },
+    );
+    let world = World::from_raster(raster);
+    let nadir = NadirCamera::new(&CameraConfig::default()).unwrap();
+    let mut frame = nadir.new_frame();
+    let mut reference = nadir.new_frame();
+    let cases = [
+        ("below the roof", Vec3::new(20.0, 50.0, 25.0)),
+        ("outside the world", Vec3::new(-10.0, 50.0, 40.0)),
+    ];
+    for (what, at) in cases {
+        let camera = &nadir;
+        let pose = nadir_pose(camera, at);
+        let used = camera.render(&world, &pose, 0, &mut frame).unwrap();
+        assert_eq!(used, Renderer::RayCast, "{what}");
+        camera
+            .render_ray_cast(&world, &pose, 0, &mut reference)
+            .unwrap();
+        assert_eq!(compare(&frame, &reference).depth, 0, "{what}");
+    }
+    let pitched = NadirCamera::new(&CameraConfig {
+        pitch_down_deg: 10.0,
+        max_range_m: 150.0,
+        ..CameraConfig::default()
+    })
+    .unwrap();
+    let pose = nadir_pose(&pitched, Vec3::new(20.0, 50.0, 40.0));
+    let used = pitched.render(&world, &pose, 0, &mut frame).unwrap();
+    assert_eq!(used, Renderer::RayCast, "sees the horizon");
+    // From above the roof, looking down: rasterized, and the roof and its walls match.
+    let pose = nadir_pose(&nadir, Vec3::new(35.3, 44.1, 40.0));
+    assert_eq!(
+        nadir.render(&world, &pose, 0, &mut frame).unwrap(),
+        Renderer::Rasterized
+    );
+    nadir
+        .render_ray_cast(&world, &pose, 0, &mut reference)
+        .unwrap();
+    let d = compare(&frame, &reference);
+    // Not the colour: with yaw 0 a column of pixels lies 0.07 mm from a texel row's edge, where
+    // the caster's 1e-4 m step picks the next row's texture.
+    assert!(d.depth + d.class + d.instance < 20, "{d:?}");
+}
