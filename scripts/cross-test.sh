@@ -42,6 +42,9 @@ export CC_aarch64_unknown_linux_gnu=aarch64-linux-gnu-gcc
 export HALO_TEST_RUNNER="qemu-aarch64 -L /"
 # The geofence property test runs 10^6 planner outputs natively; 10^5 under emulation.
 export HALO_GUARD_CASES=100000
+# The golden MiniLM test embeds all 44 reference sentences natively (~8 min emulated); under
+# emulation 8 of them, spread evenly, and the two short int8-sensitive inputs.
+export HALO_GOLDEN_SENTENCES=8
 
 # Too heavy for instruction-by-instruction emulation, each with its reason:
 skip=(

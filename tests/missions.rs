@@ -96,6 +96,12 @@ fn table_ii_missions_end_within_the_time_limit() {
         }
         assert!(r.frames_fused > 0);
         assert!(r.deadlines.stop_reason.is_some());
+        // Feature memory follows the explored area: D = 384 f16 is 768 bytes a cell.
+        assert!(
+            r.feature_bytes_per_m2 <= 1024.0,
+            "{name}: {:.0} feature bytes per explored m^2",
+            r.feature_bytes_per_m2
+        );
     }
 }
 
@@ -126,6 +132,11 @@ fn a_mission_that_cannot_finish_ends_with_a_reason() {
         r.tasks[0].reason
     );
     assert!(r.sim_time_s <= 62.0, "{}", r.sim_time_s);
+    assert!(
+        r.feature_bytes_per_m2 <= 1024.0,
+        "a short mission holds {:.0} feature bytes per explored m^2",
+        r.feature_bytes_per_m2
+    );
 }
 
 #[test]
@@ -240,3 +251,4 @@ fn a_mission_maps_with_the_learned_geometry() {
         "the truth run has no reconstruct task"
     );
 }
+

@@ -48,7 +48,10 @@ pub struct MappingConfig {
     /// EMA weight of a new frame's mean feature in a cell.
     pub ema_alpha: f64,
     pub feature_storage: FeatureStorage,
-    /// Side of a square feature tile, allocated on first touch.
+    /// Side of a square feature tile, allocated on first touch. Small, so that what is
+    /// allocated follows the explored area closely: at 4 cells a tile of 384-d f16 features is
+    /// 12 KiB, and even a 6 s mission holds under 1 KiB per explored m^2 (64-cell tiles held
+    /// 1.2-2.3 KiB, 8-cell tiles up to 1.16).
     pub tile_cells: u32,
     /// Cap on feature storage, MiB (0 = none): tiles past it are refused and counted, their
     /// cells stay known without features.
@@ -67,7 +70,7 @@ impl Default for MappingConfig {
             cell_size_m: 1.0,
             ema_alpha: 0.1,
             feature_storage: FeatureStorage::F16,
-            tile_cells: 64,
+            tile_cells: 4,
             max_feature_mib: 0,
             backend: KernelBackend::Auto,
             geometry: GeometrySource::Truth,

@@ -28,10 +28,22 @@ fn golden_embeddings_match_sentence_transformers() {
     let embeddings = reference["embeddings"].as_array().unwrap();
     assert_eq!(sentences.len(), 44);
     assert_eq!(encoder.dim(), 384);
+    // All 44 natively; under instruction-by-instruction emulation (scripts/cross-test.sh) an
+    // even spread of HALO_GOLDEN_SENTENCES of them plus the int8-sensitive short inputs, which
+    // still checks tract's arm64 kernels against the reference (44 take ~8 min there).
+    let wanted: usize = std::env::var("HALO_GOLDEN_SENTENCES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(sentences.len())
+        .clamp(1, sentences.len());
+    let step = sentences.len().div_ceil(wanted);
     let mut worst = (f32::INFINITY, String::new());
     let mut all = Vec::new();
-    for (sentence, expected) in sentences.iter().zip(embeddings) {
+    for (k, (sentence, expected)) in sentences.iter().zip(embeddings).enumerate() {
         let sentence = sentence.as_str().unwrap();
+        if k % step != 0 && !INT8_SHORT_INPUTS.iter().any(|(s, _)| *s == sentence) {
+            continue;
+        }
         let expected: Vec<f32> = expected
             .as_array()
             .unwrap()
@@ -53,7 +65,7 @@ fn golden_embeddings_match_sentence_transformers() {
         "golden MiniLM: minimum cosine {:.6} ({:?}) over {} sentences",
         worst.0,
         worst.1,
-        sentences.len()
+        all.len()
     );
     for (c, sentence) in &all {
         match INT8_SHORT_INPUTS.iter().find(|(s, _)| s == sentence) {
