@@ -252,3 +252,25 @@ fn a_mission_maps_with_the_learned_geometry() {
     );
 }
 
+#[test]
+fn a_task_that_begins_at_its_goal_scores_one() {
+    // The same goal twice: the second task begins where the first was found, within the goal
+    // radius, and is found without leaving.
+    let mut config = config_for("polycity-easy", 0);
+    let task = config.mission.tasks[0].clone();
+    config.mission.tasks = vec![task.clone(), task];
+    let Some(text) = encoder(&config) else { return };
+    let options = RunOptions {
+        out_dir: None,
+        mission_name: "twice".to_owned(),
+        progress: None,
+        ..RunOptions::default()
+    };
+    let r = run_mission(&config, text, options).unwrap();
+    assert_eq!(r.tasks.len(), 2);
+    let (first, second) = (&r.tasks[0], &r.tasks[1]);
+    assert!(first.success && !first.started_at_goal, "{first:?}");
+    assert!(second.success && second.started_at_goal, "{second:?}");
+    assert_eq!(second.optimal_m, 0.0);
+    assert_eq!(second.cr, 1.0);
+}

@@ -13,6 +13,9 @@ pub struct TaskRecord {
     pub reason: String,
     pub cr: f64,
     pub optimal_m: f64,
+    /// Began within the goal radius (CR 1 if found); absent in records made before the flag.
+    #[serde(default)]
+    pub started_at_goal: bool,
     pub travelled_m: f64,
     pub sim_time_s: f64,
 }
@@ -68,6 +71,7 @@ impl RunRecord {
                     reason: t.reason.clone(),
                     cr: t.cr,
                     optimal_m: t.optimal_m,
+                    started_at_goal: t.started_at_goal,
                     travelled_m: t.travelled_m,
                     sim_time_s: t.sim_time_s,
                 })

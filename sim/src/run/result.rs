@@ -14,6 +14,9 @@ pub struct TaskResult {
     pub cr: f64,
     /// max(0, straight-line distance from the task's start to the nearest goal - goal radius).
     pub optimal_m: f64,
+    /// The task began within the goal radius of a goal (a later task of a mission can start
+    /// where the last one ended): found without leaving, it scores CR 1.
+    pub started_at_goal: bool,
     pub travelled_m: f64,
     pub sim_time_s: f64,
     pub start_m: [f64; 2],
@@ -61,12 +64,18 @@ pub struct MissionResult {
     pub geometry: Option<halo_tasks::geometry::GeometryReport>,
 }
 
-/// CR as HALO scores it: optimal over travelled; a task already satisfied where it began
-/// scores 1, a failed one 0.
-pub fn competitive_ratio(success: bool, optimal_m: f64, travelled_m: f64) -> f64 {
+/// CR as HALO scores it: optimal over travelled, a failed task 0. A task that began within
+/// the goal radius (optimal 0) and was found scores 1, however far the vehicle drifted before
+/// the oracle looked: a success never scores 0.
+pub fn competitive_ratio(
+    success: bool,
+    started_at_goal: bool,
+    optimal_m: f64,
+    travelled_m: f64,
+) -> f64 {
     if !success {
         0.0
-    } else if travelled_m <= 1e-9 {
+    } else if started_at_goal || travelled_m <= 1e-9 {
         1.0
     } else {
         (optimal_m / travelled_m).min(1.0)
@@ -79,10 +88,16 @@ mod tests {
 
     #[test]
     fn cr_is_optimal_over_travelled() {
-        assert_eq!(competitive_ratio(true, 50.0, 200.0), 0.25);
-        assert_eq!(competitive_ratio(false, 50.0, 200.0), 0.0);
-        assert_eq!(competitive_ratio(true, 0.0, 0.0), 1.0);
-        assert_eq!(competitive_ratio(true, 0.0, 10.0), 0.0);
+        assert_eq!(competitive_ratio(true, false, 50.0, 200.0), 0.25);
+        assert_eq!(competitive_ratio(false, false, 50.0, 200.0), 0.0);
+        assert_eq!(competitive_ratio(true, false, 0.0, 0.0), 1.0);
+    }
+
+    #[test]
+    fn a_task_found_where_it_began_scores_one_however_far_the_vehicle_drifted() {
+        assert_eq!(competitive_ratio(true, true, 0.0, 0.0), 1.0);
+        assert_eq!(competitive_ratio(true, true, 0.0, 3.7), 1.0);
+        assert_eq!(competitive_ratio(false, true, 0.0, 3.7), 0.0);
     }
 }
 

@@ -29,6 +29,8 @@ pub struct ActiveTask {
     pub start_m: [f64; 2],
     pub start_distance_m: f64,
     pub optimal_m: f64,
+    /// The nearest goal was within the goal radius when the task began.
+    pub started_at_goal: bool,
     termination: Option<Box<dyn Termination>>,
 }
 
@@ -172,6 +174,7 @@ impl MissionState {
         } else {
             0.0
         };
+        let started_at_goal = nearest <= radius;
         let embedding = self.text.embed(&task.text)?;
         self.core.set_task(embedding)?;
         self.route.clear();
@@ -184,6 +187,7 @@ impl MissionState {
             start_m: start.to_array(),
             start_distance_m: here.distance_travelled_m,
             optimal_m,
+            started_at_goal,
             termination: termination_for(&self.config.mission, goals_m),
         });
         tracing::info!(task = %task.text, optimal_m, "task {} begins", index + 1);
@@ -202,8 +206,9 @@ impl MissionState {
             goals: task.goals,
             success,
             reason: reason.to_owned(),
-            cr: competitive_ratio(success, task.optimal_m, travelled_m),
+            cr: competitive_ratio(success, task.started_at_goal, task.optimal_m, travelled_m),
             optimal_m: task.optimal_m,
+            started_at_goal: task.started_at_goal,
             travelled_m,
             sim_time_s: (now_ns - task.started_ns) as f64 * 1e-9,
             start_m: task.start_m,

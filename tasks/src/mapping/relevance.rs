@@ -44,6 +44,16 @@ impl RelevancyGrid {
         self.values[(iy * self.width + ix) as usize]
     }
 
+    /// Sets every cell's score directly: hand-built maps for the planners' unit tests.
+    #[cfg(test)]
+    pub(crate) fn set_values(&mut self, values: impl Fn(u32, u32) -> f32) {
+        for iy in 0..self.height {
+            for ix in 0..self.width {
+                self.values[(iy * self.width + ix) as usize] = values(ix, iy);
+            }
+        }
+    }
+
     pub fn has_task(&self) -> bool {
         !self.task.is_empty()
     }

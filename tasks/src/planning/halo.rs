@@ -194,3 +194,7 @@ impl Planner for HaloPlanner {
         self.target.as_ref()
     }
 }
+
+#[cfg(test)]
+#[path = "halo_tests.rs"]
+mod tests;
