@@ -76,6 +76,9 @@ skip=(
     # Two 2-minute missions, one through the whole learned-geometry pipeline: ~1 min
     # native, far longer emulated; the pipeline's pieces run under qemu in their unit tests.
     --skip a_mission_maps_with_the_learned_geometry
+    # A whole 2-minute mission asking for the same goal twice, for its second task's score;
+    # the scoring function's unit test runs under qemu.
+    --skip a_task_that_begins_at_its_goal_scores_one
 )
 
 # Integration-test binaries every one of whose tests is skipped above are not built at all

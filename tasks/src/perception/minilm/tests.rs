@@ -89,9 +89,32 @@ fn cached_embeddings_equal_fresh_ones() {
     assert_eq!(encoder.embed(text).unwrap(), fresh);
     assert_eq!(encoder.embed(text).unwrap(), fresh);
     assert!(encoder.model_id().starts_with("minilm-8199be6f"));
-    // Truncation, not failure, past max_tokens.
+}
+
+#[test]
+fn text_past_max_tokens_is_truncated_not_refused() {
+    // At 32 tokens rather than the default 256: the same truncation, and a 256-token
+    // sequence takes over 5 minutes under emulation (scripts/cross-test.sh).
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let defaults = TextEncoderConfig::default();
+    let config = TextEncoderConfig {
+        model: root.join(&defaults.model),
+        tokenizer: root.join(&defaults.tokenizer),
+        max_tokens: 32,
+        ..defaults
+    };
+    if load_for_tests().is_none() {
+        return;
+    }
+    let encoder = MiniLmEncoder::load(&config).unwrap();
     let long = "tree ".repeat(600);
-    assert_eq!(encoder.embed_uncached(&long).unwrap().len(), 384);
+    let truncated = encoder.embed_uncached(&long).unwrap();
+    assert_eq!(truncated.len(), 384);
+    // Everything past the limit is cut: 600 words embed as 40 would.
+    assert_eq!(
+        truncated,
+        encoder.embed_uncached(&"tree ".repeat(40)).unwrap()
+    );
 }
 
 #[test]
