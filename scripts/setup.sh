@@ -6,7 +6,10 @@ set -euo pipefail
 repo_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 missing=()
-need() { dpkg -s "$1" >/dev/null 2>&1 || missing+=("$1"); }
+# With the arm64 packages of scripts/cross-test.sh beside them, a bare name is ambiguous to
+# dpkg: ask for this machine's architecture.
+arch="$(dpkg --print-architecture)"
+need() { dpkg -s "$1:$arch" >/dev/null 2>&1 || dpkg -s "$1" >/dev/null 2>&1 || missing+=("$1"); }
 # lavapipe: a CPU Vulkan driver, so the WGSL kernels really run without a GPU.
 need mesa-vulkan-drivers
 need libvulkan1

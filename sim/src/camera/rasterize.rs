@@ -206,7 +206,8 @@ pub(super) fn render(
     let caster = Caster::new(world, world_from_camera, camera.max_range_m);
     let size = world.bounds().max;
     let shading = Shading::new(world.raster());
-    // Neighbouring pixels mostly see the same texel (2.6 pixels a texel at 40 m).
+    // The depth buffer already holds the depths. Neighbouring pixels mostly see the same
+    // texel (2.6 pixels a texel at 40 m), so its surface is looked up once for a run of them.
     let mut last: Option<(u32, Surface)> = None;
     for pixel in 0..frame.pixel_count() {
         let seen = frame.instance[pixel];
@@ -241,7 +242,6 @@ pub(super) fn render(
                 surface
             }
         };
-        frame.depth_m[pixel] = t;
         frame.class[pixel] = class;
         frame.instance[pixel] = instance;
         frame.rgb[pixel] = rgb;
