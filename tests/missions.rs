@@ -56,15 +56,20 @@ fn encoder(config: &HaloConfig) -> Option<Arc<dyn TextEncoder>> {
     }
 }
 
+/// Run options with no progress lines.
+fn options(mission_name: &str, out_dir: Option<PathBuf>) -> RunOptions {
+    RunOptions {
+        out_dir,
+        mission_name: mission_name.to_owned(),
+        progress: None,
+        ..RunOptions::default()
+    }
+}
+
 fn run(name: &str, seed: u64, out: Option<PathBuf>) -> Option<MissionResult> {
     let config = config_for(name, seed);
     let text = encoder(&config)?;
-    let options = RunOptions {
-        out_dir: out,
-        mission_name: name.to_owned(),
-        progress: None,
-        ..RunOptions::default()
-    };
+    let options = options(name, out);
     Some(run_mission(&config, text, options).unwrap())
 }
 
@@ -115,12 +120,7 @@ fn a_mission_that_cannot_finish_ends_with_a_reason() {
     }];
     config.mission.time_limit_s = 60.0;
     let Some(text) = encoder(&config) else { return };
-    let options = RunOptions {
-        out_dir: None,
-        mission_name: "no-lake".to_owned(),
-        progress: None,
-        ..RunOptions::default()
-    };
+    let options = options("no-lake", None);
     let r = run_mission(&config, text, options).unwrap();
     assert!(!r.success);
     assert_eq!(r.tasks.len(), 1);
@@ -144,12 +144,7 @@ fn a_misspelt_goal_class_is_refused_by_name() {
     let mut config = config_for("polycity-easy", 0);
     config.mission.tasks[0].goals = vec!["blue_carr".to_owned()];
     let Some(text) = encoder(&config) else { return };
-    let options = RunOptions {
-        out_dir: None,
-        mission_name: "typo".to_owned(),
-        progress: None,
-        ..RunOptions::default()
-    };
+    let options = options("typo", None);
     let e = run_mission(&config, text, options).unwrap_err().to_string();
     assert!(e.contains("blue_carr"), "{e}");
 }
@@ -199,12 +194,7 @@ fn a_mission_maps_with_the_learned_geometry() {
         return;
     };
     let run = |config: &HaloConfig, name: &str| {
-        let options = RunOptions {
-            out_dir: None,
-            mission_name: name.to_owned(),
-            progress: None,
-            ..RunOptions::default()
-        };
+        let options = options(name, None);
         run_mission(config, Arc::clone(&text), options).unwrap()
     };
     let truth = run(&truth_config, "truth-geometry");
@@ -260,12 +250,7 @@ fn a_task_that_begins_at_its_goal_scores_one() {
     let task = config.mission.tasks[0].clone();
     config.mission.tasks = vec![task.clone(), task];
     let Some(text) = encoder(&config) else { return };
-    let options = RunOptions {
-        out_dir: None,
-        mission_name: "twice".to_owned(),
-        progress: None,
-        ..RunOptions::default()
-    };
+    let options = options("twice", None);
     let r = run_mission(&config, text, options).unwrap();
     assert_eq!(r.tasks.len(), 2);
     let (first, second) = (&r.tasks[0], &r.tasks[1]);
