@@ -2,7 +2,7 @@
 """Compares two experiments' per-run records (runs.jsonl of `halo experiment`) run by run.
 
 Runs are matched by key (mission, planner, seed, start). A run is the same when every field
-but the machine-dependent ones (wall time) is equal; for the others the script prints what
+both records have, but the machine-dependent ones (wall time), is equal; for the others the script prints what
 changed: success, mean CR, time, path length, explored area, per-task results.
 
 Usage: python3 scripts/compare-runs.py OLD/runs.jsonl NEW/runs.jsonl [--tolerance 1e-9]
@@ -36,6 +36,10 @@ def differences(old, new, tolerance, prefix=""):
     out = []
     for field in sorted(set(old) | set(new)):
         if field in MACHINE_DEPENDENT:
+            continue
+        if (field in old) != (field in new):
+            # A field one version does not write (a newer record's addition) is no change
+            # in the run itself.
             continue
         a, b = old.get(field), new.get(field)
         name = f"{prefix}{field}"

@@ -79,6 +79,10 @@ skip=(
     # A whole 2-minute mission asking for the same goal twice, for its second task's score;
     # the scoring function's unit test runs under qemu.
     --skip a_task_that_begins_at_its_goal_scores_one
+    # Two 40 s missions on two cost profiles, and two whole missions with and without a GPS
+    # bias; the cost model's and the pose estimator's unit tests run under qemu.
+    --skip jobs_are_charged_by_the_cost_model_and_late_ones_are_misses
+    --skip a_gps_bias_moves_what_the_planner_sees_but_not_the_scores
 )
 
 # Integration-test binaries every one of whose tests is skipped above are not built at all
@@ -96,15 +100,16 @@ print(" ".join(["--lib", "--bins"] + [f"--test={n}" for n in names]))
 ' "${not_built[@]}"
 }
 
+# The `cross` profile (Cargo.toml): dependencies at a lighter opt-level, for build time.
 build() {
     # With `cuda`: tract-cuda must build for the Orin, and (no driver under qemu) fall back.
     # shellcheck disable=SC2046
-    cargo test --workspace --locked --features cuda --target "$target" --no-run $(targets)
+    cargo test --workspace --locked --features cuda --target "$target" --profile cross --no-run $(targets)
 }
 
 run_tests() {
     # shellcheck disable=SC2046
-    cargo test --workspace --locked --features cuda --target "$target" --no-fail-fast \
+    cargo test --workspace --locked --features cuda --target "$target" --profile cross --no-fail-fast \
         $(targets) -- "${skip[@]}"
 }
 
