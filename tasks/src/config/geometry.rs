@@ -106,7 +106,16 @@ impl Default for IcpConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PoseGraphConfig {
+    /// The prior pinning the first submap at its initial pose, without GPS: it alone fixes
+    /// the gauge then.
     pub anchor_sigma: f64,
+    /// Once GPS priors are in the graph they fix the position gauge, and a tight anchor would
+    /// pin the first submap at its first (noisy) fix: its translation becomes a regulariser
+    /// only. Its rotation keeps an attitude-grade prior (0.3 degrees), since translation-only
+    /// GPS barely sees the roll about straight legs: with the rotation free as well, the
+    /// 50-submap lawnmower test's rotation error was 1.9 degrees RMS instead of 1.0.
+    pub anchor_translation_sigma_with_gps_m: f64,
+    pub anchor_rotation_sigma_with_gps_rad: f64,
     /// Sigmas of an F3DR relative pose's rotation (rad, per axis) and translation (m).
     /// HALO uses 0.1 for all six; 0.1 rad (5.7 deg) is far looser than VGGT's ~0.5 deg, and
     /// so loose that GPS noise bends the trajectory (metres of vertical error): 0.01 rad.
@@ -134,6 +143,8 @@ impl Default for PoseGraphConfig {
     fn default() -> Self {
         Self {
             anchor_sigma: 1e-6,
+            anchor_translation_sigma_with_gps_m: 1e3,
+            anchor_rotation_sigma_with_gps_rad: 0.005,
             f3dr_rotation_sigma_rad: 0.01,
             f3dr_translation_sigma_m: 0.1,
             icp_rotation_sigma_rad: 0.03,
@@ -247,6 +258,16 @@ impl Validate for IcpConfig {
 impl Validate for PoseGraphConfig {
     fn validate(&self, check: &mut Checker) {
         check.positive("anchor_sigma", self.anchor_sigma, "a sigma");
+        check.positive(
+            "anchor_translation_sigma_with_gps_m",
+            self.anchor_translation_sigma_with_gps_m,
+            "metres",
+        );
+        check.positive(
+            "anchor_rotation_sigma_with_gps_rad",
+            self.anchor_rotation_sigma_with_gps_rad,
+            "radians",
+        );
         check.positive(
             "f3dr_rotation_sigma_rad",
             self.f3dr_rotation_sigma_rad,

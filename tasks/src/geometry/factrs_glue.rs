@@ -52,12 +52,18 @@ pub(super) fn build_values(world_from_submap: &[Isometry3<f64>]) -> Values {
 
 pub(super) fn build_graph(factors: &[FactorSpec], params: &PoseGraphParams) -> Graph {
     let mut graph = Graph::with_capacity(factors.len());
+    let has_gps = factors.iter().any(|f| matches!(f, FactorSpec::Gps { .. }));
+    let [r0, r1, r2, t0, t1, t2] = if has_gps {
+        params.anchor_with_gps
+    } else {
+        [params.anchor_sigma; 6]
+    };
     for spec in factors {
         let factor = match spec {
             FactorSpec::Anchor { world_from_submap } => {
                 let prior = PriorResidual::new(se3_from_isometry(world_from_submap));
                 FactorBuilder::new1(prior, X(0))
-                    .noise(GaussianNoise::<6>::from_scalar_sigma(params.anchor_sigma))
+                    .noise(GaussianNoise::<6>::from_diag_sigmas(r0, r1, r2, t0, t1, t2))
                     .build()
             }
             FactorSpec::Between {

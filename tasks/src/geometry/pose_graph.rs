@@ -3,7 +3,9 @@
 //! Node pose = `world_from_submap`: the submap frame is the first camera of its
 //! batch (x right, y down, z forward), the world frame is ENU in metres after
 //! GPS scaling. Factors follow HALO's defaults:
-//! - anchor prior on the first node (fixes the gauge; sigma 1e-6),
+//! - anchor prior on the first node, which fixes the gauge without GPS (sigma 1e-6); with
+//!   GPS priors in the graph GPS fixes the position gauge, and the anchor keeps only an
+//!   attitude-grade rotation prior (translation-only GPS barely sees roll about a leg),
 //! - F3DR and colored-ICP relative poses between consecutive submaps (two
 //!   parallel between factors, so the two front-ends vote independently),
 //! - loop-closure between factors,
@@ -58,8 +60,11 @@ pub type Sigmas6 = [f64; 6];
 /// Tuning of the graph; `Default` is HALO's configuration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PoseGraphParams {
-    /// Prior sigma (all 6 dims) pinning the first node at its initial pose.
+    /// Prior sigma (all 6 dims) pinning the first node at its initial pose, in a graph
+    /// without GPS priors.
     pub anchor_sigma: f64,
+    /// The anchor's sigmas once the graph has a GPS prior: loose in translation.
+    pub anchor_with_gps: Sigmas6,
     /// Sigmas of F3DR between factors.
     pub f3dr_sigma: Sigmas6,
     /// Sigmas of colored-ICP between factors.
@@ -82,6 +87,7 @@ impl Default for PoseGraphParams {
     fn default() -> Self {
         Self {
             anchor_sigma: 1e-6,
+            anchor_with_gps: [0.005, 0.005, 0.005, 1e3, 1e3, 1e3],
             f3dr_sigma: [0.1; 6],
             icp_sigma: [0.1; 6],
             loop_sigma: [0.1; 6],
@@ -97,6 +103,7 @@ impl Default for PoseGraphParams {
 impl PoseGraphParams {
     fn validate(&self) -> Result<()> {
         check_sigma("anchor_sigma", self.anchor_sigma)?;
+        check_sigmas("anchor_with_gps", &self.anchor_with_gps)?;
         check_sigmas("f3dr_sigma", &self.f3dr_sigma)?;
         check_sigmas("icp_sigma", &self.icp_sigma)?;
         check_sigmas("loop_sigma", &self.loop_sigma)?;
@@ -221,7 +228,8 @@ impl PoseGraph {
 
     /// Adds a submap node with its initial `world_from_submap` guess (e.g. the
     /// previous optimised pose chained with the F3DR relative pose). The first
-    /// node also gets the anchor prior at this pose, which fixes the gauge.
+    /// node also gets the anchor prior at this pose, which fixes the gauge until a GPS prior
+    /// is added.
     pub fn add_node(&mut self, world_from_submap_initial: Isometry3<f64>) -> Result<NodeId> {
         check_isometry(&world_from_submap_initial).map_err(|why| {
             geo(format!(

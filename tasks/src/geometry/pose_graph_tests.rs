@@ -130,9 +130,13 @@ struct BatchResult {
 /// 50-submap survey: F3DR + ICP betweens, optional loop closures between
 /// adjacent legs (side overlap), GPS on every submap, one batch solve.
 fn batch_run(matched: bool, loops: bool) -> BatchResult {
+    batch_run_with(matched, loops, PoseGraphParams::default())
+}
+
+fn batch_run_with(matched: bool, loops: bool, params: PoseGraphParams) -> BatchResult {
     let truth = lawnmower(50);
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let mut graph = PoseGraph::new(PoseGraphParams::default()).unwrap();
+    let mut graph = PoseGraph::new(params).unwrap();
     let add = |graph: &mut PoseGraph, i: usize, j: usize, z, kind| {
         if matched {
             let s = matched_sigmas(&truth[i], &truth[j]);
@@ -142,9 +146,15 @@ fn batch_run(matched: bool, loops: bool) -> BatchResult {
         }
         .unwrap()
     };
-    // The first submap defines the anchored world pose, so it starts at truth.
-    let mut chained = vec![truth[0]];
-    graph.add_node(truth[0]).unwrap();
+    let gps: Vec<Vector3<f64>> = truth
+        .iter()
+        .map(|pose| pose.translation.vector + gps_noise(&mut rng))
+        .collect();
+    // The first submap starts where its fix says, with the true attitude (an IMU's), as
+    // the reconstructor places it.
+    let first = Isometry3::from_parts(Translation3::from(gps[0]), truth[0].rotation);
+    let mut chained = vec![first];
+    graph.add_node(first).unwrap();
     for i in 1..truth.len() {
         let f3dr = noisy_relative(&truth[i - 1], &truth[i], &mut rng);
         let icp = noisy_relative(&truth[i - 1], &truth[i], &mut rng);
@@ -153,11 +163,8 @@ fn batch_run(matched: bool, loops: bool) -> BatchResult {
         add(&mut graph, i - 1, i, f3dr, BetweenKind::F3dr);
         add(&mut graph, i - 1, i, icp, BetweenKind::Icp);
     }
-    let mut gps = Vec::new();
-    for (i, pose) in truth.iter().enumerate() {
-        let fix = pose.translation.vector + gps_noise(&mut rng);
-        graph.add_gps_prior(NodeId(i as u32), fix).unwrap();
-        gps.push(fix);
+    for (i, fix) in gps.iter().enumerate() {
+        graph.add_gps_prior(NodeId(i as u32), *fix).unwrap();
     }
     if loops {
         // Node k of leg l sees node 9-k of leg l+1 (same easting, 25 m north).
@@ -221,6 +228,28 @@ fn batch_lawnmower_beats_gps_and_drift() {
     let r = batch_run(false, true);
     print_batch("HALO default sigmas + loops", &r);
     assert!(r.rmse < 0.6 * r.gps_rmse);
+}
+
+#[test]
+fn with_gps_the_first_fix_does_not_pin_the_map() {
+    // An anchor as tight as without GPS holds the whole map at the first submap's noisy
+    // fix; letting GPS fix the position gauge averages all fixes.
+    let pinned = PoseGraphParams {
+        anchor_with_gps: [1e-6; 6],
+        ..PoseGraphParams::default()
+    };
+    for loops in [true, false] {
+        let loose = batch_run_with(true, loops, PoseGraphParams::default());
+        let tight = batch_run_with(true, loops, pinned.clone());
+        print_batch("GPS fixes the gauge", &loose);
+        print_batch("pinned at the first fix", &tight);
+        assert!(
+            loose.rmse < 0.8 * tight.rmse,
+            "{} vs {}",
+            loose.rmse,
+            tight.rmse
+        );
+    }
 }
 
 /// Runs the incremental pipeline (node, F3DR + ICP, gated GPS, LM every
@@ -463,75 +492,119 @@ fn single_anchored_node() {
     let report = graph.optimize().unwrap();
     assert_eq!(report.termination, Termination::NothingToDo);
     assert_eq!((report.nodes, report.factors), (1, 1));
-    // A GPS prior 4 m off cannot move the 1e-6-sigma anchor.
+    // With a GPS prior GPS fixes the position gauge: the node goes to its fix 4 m off, and
+    // the translation-only prior leaves its rotation alone.
     graph
         .add_gps_prior(id, Vector3::new(9.0, -3.0, 40.0))
         .unwrap();
     let report = graph.optimize().unwrap();
     assert!(report.final_cost <= report.initial_cost);
     let est = graph.world_from_submap(id).unwrap();
-    assert!((est.translation.vector - pose.translation.vector).norm() < 1e-6);
+    let fix = Vector3::new(9.0, -3.0, 40.0);
+    assert!((est.translation.vector - fix).norm() < 1e-4, "{est}");
     assert!(est.rotation.angle_to(&pose.rotation) < 1e-6);
 }
 
 #[test]
-fn between_pulls_second_node_and_gps_moves_translation_only() {
+fn between_pulls_the_second_node() {
     // Node 1 starts 2 m and 10 deg off; the between factor fixes it exactly.
-    let mut graph = two_node_graph();
     let a_from_b = Isometry3::from_parts(
         Translation3::new(10.0, 0.0, 0.0),
         UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3),
     );
-    let mut graph2 = PoseGraph::new(PoseGraphParams::default()).unwrap();
-    let a = graph2.add_node(Isometry3::identity()).unwrap();
-    let b = graph2
+    let mut graph = PoseGraph::new(PoseGraphParams::default()).unwrap();
+    let a = graph.add_node(Isometry3::identity()).unwrap();
+    let b = graph
         .add_node(Isometry3::from_parts(
             Translation3::new(12.0, 0.0, 0.0),
             UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3 + 10.0 * DEG),
         ))
         .unwrap();
-    graph2
+    graph
         .add_between(a, b, a_from_b, BetweenKind::F3dr)
         .unwrap();
-    graph2.optimize().unwrap();
-    let est = graph2.world_from_submap(b).unwrap();
+    graph.optimize().unwrap();
+    let est = graph.world_from_submap(b).unwrap();
     assert!((est.translation.vector - a_from_b.translation.vector).norm() < 1e-6);
     assert!(est.rotation.angle_to(&a_from_b.rotation) < 1e-6);
-
-    // With the default sigmas (0.1 between, 3 m GPS) a GPS prior 3 m off
-    // moves node 1 by 3 * 0.1^2 / (0.1^2 + 3^2) ~ 3.3 mm, but not its rotation.
-    graph
-        .add_gps_prior(NodeId(1), Vector3::new(10.0, 3.0, 0.0))
-        .unwrap();
-    graph.optimize().unwrap();
-    let est = graph.world_from_submap(NodeId(1)).unwrap();
-    let moved = est.translation.vector.y;
-    assert!((moved - 3.0 * 0.01 / 9.01).abs() < 2e-4, "moved {moved}");
-    assert!(
-        est.rotation.angle() < 1e-3,
-        "rotation {}",
-        est.rotation.angle()
-    );
 }
 
 #[test]
 fn a_gps_prior_pulls_hardest_along_its_tightest_axis() {
-    // The between factor puts node 1 at the origin's (10, 0, 0); a fix 2 m off both east
-    // and up, 1 m sigma east and 4 m up, against a 1 m between sigma.
+    // One node with two fixes: one where it starts (1 m sigma), one 2 m off both east and
+    // up with 1 m sigma east and 4 m up.
     let params = PoseGraphParams {
-        f3dr_sigma: [0.01, 0.01, 0.01, 1.0, 1.0, 1.0],
         gps_huber_k: f64::INFINITY,
         ..PoseGraphParams::default()
     };
-    let mut graph = two_node_graph_with(params);
-    let b = NodeId(1);
+    let mut graph = PoseGraph::new(params).unwrap();
+    let b = graph
+        .add_node(Isometry3::translation(10.0, 0.0, 0.0))
+        .unwrap();
+    graph
+        .add_gps_prior_with_sigma(b, Vector3::new(10.0, 0.0, 0.0), 1.0)
+        .unwrap();
     graph
         .add_gps_prior_with_sigmas(b, Vector3::new(12.0, 0.0, 2.0), Vector3::new(1.0, 1.0, 4.0))
         .unwrap();
     graph.optimize().unwrap();
     let t = graph.world_from_submap(b).unwrap().translation.vector;
-    // Least squares: east moves 2 * 1/(1+1) = 1 m, up 2 * 1/(1+16) = 0.12 m.
-    assert!((t.x - 11.0).abs() < 0.02, "{t}");
-    assert!((t.z - 2.0 / 17.0).abs() < 0.02, "{t}");
+    // Least squares: east moves 2 * 1/(1+1) = 1 m, up 2 * (1/16)/(1 + 1/16) = 2/17 m.
+    assert!((t.x - 11.0).abs() < 1e-3, "{t}");
+    assert!((t.z - 2.0 / 17.0).abs() < 1e-3, "{t}");
     assert!(t.y.abs() < 1e-6, "{t}");
+}
+
+/// Four submaps on a 40 m square, their betweens exact, every fix `bias` off the truth;
+/// the first node starts at `first_start`, the others at the truth.
+fn biased_square(bias: Vector3<f64>, first_start: Isometry3<f64>) -> Vec<Isometry3<f64>> {
+    let truth: Vec<Isometry3<f64>> = [(0.0, 0.0), (40.0, 0.0), (40.0, 40.0), (0.0, 40.0)]
+        .iter()
+        .map(|&(x, y)| Isometry3::translation(x, y, 40.0))
+        .collect();
+    let mut graph = PoseGraph::new(PoseGraphParams::default()).unwrap();
+    let ids: Vec<NodeId> = truth
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            graph
+                .add_node(if i == 0 { first_start } else { *t })
+                .unwrap()
+        })
+        .collect();
+    for (w, ids) in truth.windows(2).zip(ids.windows(2)) {
+        let a_from_b = w[0].inverse() * w[1];
+        graph
+            .add_between_with_sigmas(ids[0], ids[1], a_from_b, [1e-3; 6])
+            .unwrap();
+    }
+    for (t, &id) in truth.iter().zip(&ids) {
+        graph
+            .add_gps_prior(id, t.translation.vector + bias)
+            .unwrap();
+    }
+    graph.optimize().unwrap();
+    estimates(&graph)
+}
+
+#[test]
+fn with_gps_priors_gps_alone_fixes_the_position_gauge() {
+    // A fix bias the betweens cannot see moves the whole map with it: the first node is
+    // not pinned where it began, and where it began does not matter.
+    let bias = Vector3::new(2.0, -1.0, 0.5);
+    let truth_start = Isometry3::translation(0.0, 0.0, 40.0);
+    let off_start = Isometry3::translation(6.0, 3.0, 41.0);
+    let from_truth = biased_square(bias, truth_start);
+    let from_off = biased_square(bias, off_start);
+    let corners = [(0.0, 0.0), (40.0, 0.0), (40.0, 40.0), (0.0, 40.0)];
+    for ((a, b), (x, y)) in from_truth.iter().zip(&from_off).zip(corners) {
+        let expected = Vector3::new(x, y, 40.0) + bias;
+        assert!(
+            (a.translation.vector - expected).norm() < 1e-3,
+            "{} vs {expected}",
+            a.translation.vector
+        );
+        assert!((a.translation.vector - b.translation.vector).norm() < 1e-3);
+        assert!(a.rotation.angle_to(&b.rotation) < 1e-5);
+    }
 }

@@ -97,6 +97,10 @@ impl Reconstructor {
         let p = &config.pose_graph;
         let params = PoseGraphParams {
             anchor_sigma: p.anchor_sigma,
+            anchor_with_gps: sigmas(
+                p.anchor_rotation_sigma_with_gps_rad,
+                p.anchor_translation_sigma_with_gps_m,
+            ),
             f3dr_sigma: sigmas(p.f3dr_rotation_sigma_rad, p.f3dr_translation_sigma_m),
             icp_sigma: sigmas(p.icp_rotation_sigma_rad, p.icp_translation_sigma_m),
             loop_sigma: sigmas(
