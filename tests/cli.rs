@@ -115,6 +115,7 @@ fn the_virtual_demo_is_deterministic_and_writes_json() {
         for t in v["tasks"].as_array_mut().unwrap() {
             t.as_object_mut().unwrap().remove("compute"); // measured wall time
             t.as_object_mut().unwrap().remove("budget_overruns"); // compares measured time
+            t.as_object_mut().unwrap().remove("measured_over_modelled"); // measured too
         }
         v
     };

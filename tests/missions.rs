@@ -160,6 +160,7 @@ fn deterministic_part(path: &Path) -> serde_json::Value {
         let t = task.as_object_mut().unwrap();
         t.remove("compute");
         t.remove("budget_overruns");
+        t.remove("measured_over_modelled");
     }
     v
 }
@@ -258,4 +259,95 @@ fn a_task_that_begins_at_its_goal_scores_one() {
     assert!(second.success && second.started_at_goal, "{second:?}");
     assert_eq!(second.optimal_m, 0.0);
     assert_eq!(second.cr, 1.0);
+    // The second task rescored the whole map it began with: one relevance job far longer
+    // than the per-frame ones.
+    let relevance = r
+        .deadlines
+        .tasks
+        .iter()
+        .find(|t| t.name == "relevance")
+        .unwrap();
+    assert!(
+        relevance.exec.max_ms > 3.0 * relevance.exec.p50_ms,
+        "{:?}",
+        relevance.exec
+    );
+}
+
+#[test]
+fn jobs_are_charged_by_the_cost_model_and_late_ones_are_misses() {
+    let mut config = config_for("polycity-easy", 0);
+    config.mission.time_limit_s = 40.0;
+    // Fuse's modelled time per frame is ~13 ms on the dev profile: a 5 ms deadline makes
+    // every fuse job late, and nothing else.
+    config.runtime.tasks.fuse.deadline_ms = Some(5.0);
+    config.runtime.tasks.fuse.budget_ms = Some(5.0);
+    let Some(text) = encoder(&config) else { return };
+    let r = run_mission(&config, Arc::clone(&text), options("late-fuse", None)).unwrap();
+    let task = |r: &MissionResult, name: &str| {
+        r.deadlines
+            .tasks
+            .iter()
+            .find(|t| t.name == name)
+            .unwrap()
+            .clone()
+    };
+    let fuse = task(&r, "fuse");
+    assert!(fuse.completions > 0);
+    assert_eq!(fuse.deadline_misses, fuse.completions, "{fuse:?}");
+    assert!(fuse.exec.p50_ms > 5.0, "{:?}", fuse.exec);
+    for t in &r.deadlines.tasks {
+        if t.name != "fuse" {
+            assert_eq!(t.deadline_misses, 0, "{}: {t:?}", t.name);
+        }
+    }
+    // Every task that ran was charged some time, and the ratio to what this machine
+    // measured is reported.
+    for t in &r.deadlines.tasks {
+        assert!(t.exec.max_ms > 0.0, "{}: no modelled time", t.name);
+        assert!(t.measured_over_modelled.is_some(), "{}", t.name);
+    }
+    assert_eq!(r.cost_profile, "dev");
+
+    // The Orin profile: the encoder's published 113 ms per 640x480 frame, plus its fixed part.
+    config.runtime.tasks.fuse = halo_tasks::config::HaloConfig::default().runtime.tasks.fuse;
+    config.runtime.cost_profile = halo_tasks::mission::CostProfile::Orin;
+    let r = run_mission(&config, text, options("orin", None)).unwrap();
+    let perceive = task(&r, "perceive");
+    assert!(
+        (perceive.exec.p50_ms - 114.0).abs() < 0.5,
+        "{:?}",
+        perceive.exec
+    );
+    assert_eq!(r.cost_profile, "orin");
+}
+
+#[test]
+fn a_gps_bias_moves_what_the_planner_sees_but_not_the_scores() {
+    // Every fix 8 m east of the truth: the map, the planner and the autopilot all live in the
+    // estimate's frame, so the vehicle still reaches the goal the oracle sees at its truth.
+    let mut config = config_for("polycity-easy", 0);
+    config.sim.gps.bias_m = [8.0, 0.0, 0.0];
+    let Some(text) = encoder(&config) else { return };
+    let r = run_mission(&config, text, options("gps-bias", None)).unwrap();
+    let [east, north] = r.estimate_error.mean_m;
+    assert!(
+        (east - 8.0).abs() < 1.0 && north.abs() < 1.0,
+        "{:?}",
+        r.estimate_error
+    );
+    assert!(r.success, "{:?}", r.tasks);
+    let task = &r.tasks[0];
+    // Scored on the truth: the optimal path from the true start, the true path flown.
+    let unbiased = config_for("polycity-easy", 0);
+    let text = encoder(&unbiased).unwrap();
+    let clean = run_mission(&unbiased, text, options("no-bias", None)).unwrap();
+    assert_eq!(task.start_m, clean.tasks[0].start_m);
+    assert_eq!(task.optimal_m, clean.tasks[0].optimal_m);
+    assert!(task.travelled_m >= task.optimal_m);
+    assert!(
+        clean.estimate_error.mean_m[0].abs() < 1.0,
+        "{:?}",
+        clean.estimate_error
+    );
 }

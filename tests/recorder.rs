@@ -83,9 +83,13 @@ fn a_sim_run_writes_a_log_that_mcap_reads_back() {
     // Poses at the record task's 5 Hz over 30 s of simulated time.
     let poses = topics["/pose/truth"]["decoded"].as_u64().unwrap();
     assert!((145..=160).contains(&poses), "{poses} poses");
-    // One fix per fused frame at most; the frames come at 2 Hz once the vehicle moves.
+    // The receiver's 5 Hz fixes reach the estimator; the recorder logs the newest one it
+    // has not logged at each 5 Hz sample, so at most one per pose.
     let fixes = topics["/gps"]["decoded"].as_u64().unwrap();
-    assert!(fixes >= 10 && fixes <= result["frames_fused"].as_u64().unwrap() + 1);
+    assert!(
+        fixes >= 10 && fixes <= poses + 1,
+        "{fixes} fixes, {poses} poses"
+    );
     let fix = &topics["/gps"]["first"];
     assert!(
         (fix["latitude"].as_f64().unwrap() - 39.9496).abs() < 0.01,

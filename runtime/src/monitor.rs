@@ -134,6 +134,10 @@ impl TaskStats {
             exec: self.exec.quantiles(),
             compute: self.compute.quantiles(),
             release_jitter: self.release_jitter.quantiles(),
+            measured_over_modelled: {
+                let (exec, compute) = (self.exec.quantiles(), self.compute.quantiles());
+                (exec.mean_ms > 0.0).then(|| compute.mean_ms / exec.mean_ms)
+            },
         }
     }
 }
@@ -157,6 +161,9 @@ pub struct TaskReport {
     pub exec: Quantiles,
     pub compute: Quantiles,
     pub release_jitter: Quantiles,
+    /// Mean measured compute over mean execution time: on the virtual clock, how far the
+    /// cost model is from this machine (`None` when no time was charged).
+    pub measured_over_modelled: Option<f64>,
 }
 
 /// Which timeline a run used.

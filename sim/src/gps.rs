@@ -109,7 +109,7 @@ impl GpsSensor {
         let noise = self.normal3() * sigma;
         Some(GpsFix {
             t_ns,
-            position_in_world: truth_in_world + self.bias + noise,
+            position_in_world: truth_in_world + DVec3::from_array(c.bias_m) + self.bias + noise,
             horizontal_sigma_m: c.horizontal_sigma_m,
             vertical_sigma_m: c.vertical_sigma_m,
             is_outlier,

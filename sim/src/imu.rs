@@ -17,6 +17,7 @@ pub struct ImuSample {
 #[derive(Debug, Clone)]
 pub struct Imu {
     sigma_rad: f32,
+    velocity_sigma_mps: f64,
     rng: ChaCha8Rng,
 }
 
@@ -24,8 +25,16 @@ impl Imu {
     pub fn new(config: &ImuNoiseConfig, seed: u64) -> Self {
         Self {
             sigma_rad: config.attitude_sigma_deg.to_radians() as f32,
+            velocity_sigma_mps: config.velocity_sigma_mps,
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x1a0_0002),
         }
+    }
+
+    /// The autopilot's velocity estimate: the true velocity with `velocity_sigma_mps` of
+    /// noise per axis.
+    pub fn velocity(&mut self, true_velocity: glam::DVec3) -> glam::DVec3 {
+        let mut n = || -> f64 { StandardNormal.sample(&mut self.rng) };
+        true_velocity + glam::DVec3::new(n(), n(), n()) * self.velocity_sigma_mps
     }
 
     /// The true attitude seen through noise: an extra rotation in the body frame whose

@@ -32,7 +32,11 @@ pub struct Vehicle {
     yaw_rad: f64,
     t_ns: u64,
     distance_m: f64,
+    /// In the frame the autopilot navigates by (its own estimate), like the waypoints.
     waypoints: VecDeque<DVec2>,
+    /// True position minus the autopilot's estimate: waypoints are flown, and reached, where
+    /// the estimate says, as an autopilot flies by its EKF.
+    estimate_error: DVec2,
 }
 
 impl Vehicle {
@@ -64,6 +68,7 @@ impl Vehicle {
             t_ns,
             distance_m: 0.0,
             waypoints: VecDeque::new(),
+            estimate_error: DVec2::ZERO,
         })
     }
 
@@ -80,6 +85,11 @@ impl Vehicle {
             .push_back(self.bounds.clamp(waypoint_xy).as_dvec2());
     }
 
+    /// The autopilot's estimate is `true position - error` from now on.
+    pub fn set_estimate_error(&mut self, error_xy: DVec2) {
+        self.estimate_error = error_xy;
+    }
+
     /// True once every waypoint has been reached.
     pub fn route_done(&self) -> bool {
         self.waypoints.is_empty()
@@ -94,8 +104,9 @@ impl Vehicle {
     pub fn step(&mut self, dt_ns: u64) {
         let dt = dt_ns as f64 * 1e-9;
         self.t_ns += dt_ns;
+        let believed = self.position - self.estimate_error;
         while let Some(w) = self.waypoints.front() {
-            if w.distance(self.position) <= self.config.arrival_radius_m {
+            if w.distance(believed) <= self.config.arrival_radius_m {
                 self.waypoints.pop_front();
             } else {
                 break;
@@ -104,7 +115,7 @@ impl Vehicle {
         let (vmax, amax) = (self.config.max_speed_mps, self.config.max_accel_mps2);
         let wanted = match self.waypoints.front() {
             Some(w) => {
-                let to = *w - self.position;
+                let to = *w - believed;
                 let dist = to.length();
                 let speed = if self.waypoints.len() == 1 {
                     vmax.min((2.0 * amax * dist).sqrt())

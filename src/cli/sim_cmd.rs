@@ -66,6 +66,10 @@ pub struct RunArgs {
     /// GPS/IMU pose) or f3dr (the learned-geometry pipeline, `[geometry]`).
     #[arg(long)]
     pub geometry: Option<String>,
+    /// What each job costs on the virtual clock: dev (this project's 2-core development
+    /// machine) or orin (a Jetson AGX Orin), `runtime.cost_profile`.
+    #[arg(long)]
+    pub cost_profile: Option<String>,
     /// Mission time limit, seconds of simulated time.
     #[arg(long)]
     pub time_limit: Option<f64>,
@@ -151,6 +155,9 @@ fn flags_toml(args: &RunArgs) -> anyhow::Result<String> {
     }
     if let Some(planner) = &args.planner {
         out += &format!("[planner]\nname = {}\n", quoted(planner));
+    }
+    if let Some(profile) = &args.cost_profile {
+        out += &format!("[runtime]\ncost_profile = {}\n", quoted(profile));
     }
     let mut mapping = String::new();
     if let Some(backend) = &args.backend {
@@ -359,6 +366,10 @@ fn print_summary(r: &MissionResult) {
         );
     }
     println!("\n{}", r.deadlines.table());
+    println!(
+        "(exec: modelled by the {} cost profile; cpu: measured on this machine)",
+        r.cost_profile
+    );
 }
 
 fn write_world(world: &str, seed: u64, out: &Path) -> anyhow::Result<ExitCode> {

@@ -7,6 +7,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use halo_runtime::{JobContext, Queue, RealClock, TaskGraph, Trigger, ms_to_ns};
 use halo_tasks::config::{GeometrySource, HaloConfig};
 use halo_tasks::link::FlightLink;
+use halo_tasks::mission::{CostModel, CostedTask, Work};
 use halo_tasks::perception::PatchFeatures;
 
 use super::record::MissionRecorder;
@@ -63,25 +64,60 @@ fn lock(state: &Arc<Mutex<MissionState>>) -> MutexGuard<'_, MissionState> {
         .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// Runs `body`; an error is kept and stops the run; a finished mission stops it too.
+/// What every task body that locks the state shares.
+#[derive(Clone)]
+struct Shared {
+    state: Arc<Mutex<MissionState>>,
+    errors: ErrorSlot,
+    cost: Arc<CostModel>,
+    /// Fired when a task change left the whole map to rescore.
+    relevance: Trigger,
+}
+
+/// Runs `body` as a job of `task`; its work (what it returns plus what the map core counted)
+/// is charged on the virtual clock; an error is kept and stops the run; a finished mission
+/// stops it too.
 fn guarded(
-    state: &Arc<Mutex<MissionState>>,
-    errors: &ErrorSlot,
+    shared: &Shared,
+    task: CostedTask,
     ctx: &mut JobContext<'_>,
     body: impl FnOnce(&mut MissionState, &mut JobContext<'_>) -> Result<(), SimError>,
 ) {
-    let mut s = lock(state);
-    if let Err(e) = body(&mut s, ctx) {
-        let mut slot = errors
+    let mut s = lock(&shared.state);
+    let result = body(&mut s, ctx);
+    let work = s.core.take_work();
+    ctx.set_modelled_exec_ns(shared.cost.exec_ns(task, &work));
+    if let Err(e) = result {
+        let mut slot = shared
+            .errors
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
         slot.get_or_insert(e);
         ctx.request_stop("a task failed");
     }
+    if s.core.rescore_pending() {
+        shared.relevance.fire(ctx.publish_ns());
+    }
     if let Some(reason) = &s.finished {
         ctx.request_stop(reason.clone());
     }
 }
+
+/// Charges the job for what the map core counted so far (work done outside the core is
+/// added to it first). A job charges before it publishes, since its outputs are stamped with
+/// its modelled end; [`guarded`] charges the whole job again at its end.
+fn charge(cost: &CostModel, task: CostedTask, ctx: &mut JobContext<'_>, s: &MissionState) {
+    ctx.set_modelled_exec_ns(cost.exec_ns(task, &s.core.work()));
+}
+
+/// The job did only what the map core counted.
+const NO_WORK: Work = Work {
+    items: 0.0,
+    pixels: 0.0,
+    cells: 0.0,
+    frames: 0.0,
+    nodes: 0.0,
+};
 
 pub fn build(
     config: &HaloConfig,
@@ -107,6 +143,18 @@ pub fn build(
     let frontier_trigger = Trigger::new();
     let relevance_trigger = Trigger::new();
     let local_trigger = Trigger::new();
+    let g = &config.geometry;
+    let shared = Shared {
+        state: Arc::clone(state),
+        errors: Arc::clone(errors),
+        cost: Arc::new(CostModel::new(
+            rt.cost_profile,
+            config.perception.modelled_latency_ms,
+            g.modelled_latency_ms,
+            f64::from(g.new_frames_per_batch + g.overlap_frames),
+        )),
+        relevance: relevance_trigger.clone(),
+    };
     let frames: Queue<Arc<CapturedFrame>> =
         Queue::triggering("frames", &rt.queues.frames, &perceive_trigger);
     let observations: Queue<Arc<Observation>> =
@@ -126,13 +174,14 @@ pub fn build(
 
     // camera: 2 Hz, a frame only after enough motion.
     {
-        let (state, errors, frames) = (Arc::clone(state), Arc::clone(errors), frames.clone());
-        let camera = lock(&state).camera.clone();
+        let (shared, frames) = (shared.clone(), frames.clone());
+        let cost = Arc::clone(&shared.cost);
+        let camera = lock(&shared.state).camera.clone();
         let mut frame = camera.new_frame();
         graph.periodic(
             spec("camera", &t.camera)?,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared, CostedTask::Camera, ctx, |s, ctx| {
                     if s.task.is_none() || !s.capture(ctx.release_ns(), &mut frame)? {
                         return Ok(());
                     }
@@ -150,25 +199,39 @@ pub fn build(
                         world_from_camera_estimate,
                         gps_fix,
                     };
+                    let work = Work {
+                        items: 1.0,
+                        pixels: f64::from(frame.width) * f64::from(frame.height),
+                        ..NO_WORK
+                    };
+                    s.core.add_work(&work);
+                    charge(&cost, CostedTask::Camera, ctx, s);
                     frames.push(ctx.publish_ns(), Arc::new(captured));
                     Ok(())
                 });
             },
         )?;
     }
-    // perceive: the image encoder, with its modelled onboard latency.
+    // perceive: the image encoder; its cost per input pixel is the profile's.
     {
         let (errors, observations, frames) =
             (Arc::clone(errors), perceived.clone(), frames.clone());
-        let latency_ns = ms_to_ns(config.perception.modelled_latency_ms);
+        let cost = Arc::clone(&shared.cost);
         graph.event(
             spec("perceive", &t.perceive)?,
             &perceive_trigger,
             move |ctx: &mut JobContext<'_>| {
-                ctx.set_modelled_exec_ns(latency_ns);
+                let mut work = NO_WORK;
                 while let Some(captured) = frames.pop(ctx.start_ns()) {
                     let mut features = PatchFeatures::default();
-                    match encoder.encode(&captured.value.frame, &mut features) {
+                    let frame = &captured.value.frame;
+                    work.add(&Work {
+                        items: 1.0,
+                        pixels: f64::from(frame.width) * f64::from(frame.height),
+                        ..NO_WORK
+                    });
+                    ctx.set_modelled_exec_ns(cost.exec_ns(CostedTask::Perceive, &work));
+                    match encoder.encode(frame, &mut features) {
                         Ok(()) => {
                             let observation = Observation {
                                 captured: captured.value,
@@ -191,23 +254,25 @@ pub fn build(
     }
     // reconstruct: the F3DR network, scale, ICP and the pose graph make frames metric.
     if learned {
-        let (state, errors, observations) =
-            (Arc::clone(state), Arc::clone(errors), observations.clone());
+        let (shared, observations) = (shared.clone(), observations.clone());
+        let cost = Arc::clone(&shared.cost);
         graph.event(
             spec("reconstruct", &t.reconstruct)?,
             &reconstruct_trigger,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| {
-                    let mut network_ms = 0.0;
+                guarded(&shared, CostedTask::Reconstruct, ctx, |s, ctx| {
+                    let mut done = Vec::new();
+                    let mut work = NO_WORK;
                     while let Some(observation) = perceived.pop(ctx.start_ns()) {
-                        let done = s.reconstruct(observation.value)?;
-                        network_ms += done.network_ms;
-                        if network_ms > 0.0 {
-                            ctx.set_modelled_exec_ns(ms_to_ns(network_ms));
-                        }
-                        for ready in done.ready {
-                            observations.push(ctx.publish_ns(), ready);
-                        }
+                        let r = s.reconstruct(observation.value)?;
+                        work.frames += r.network_frames;
+                        work.items += 1.0;
+                        done.extend(r.ready);
+                    }
+                    s.core.add_work(&work);
+                    charge(&cost, CostedTask::Reconstruct, ctx, s);
+                    for ready in done {
+                        observations.push(ctx.publish_ns(), ready);
                     }
                     Ok(())
                 });
@@ -216,18 +281,19 @@ pub fn build(
     }
     // fuse: depth + pose + features into the map.
     {
-        let (state, errors, observations) =
-            (Arc::clone(state), Arc::clone(errors), observations.clone());
+        let (shared, observations) = (shared.clone(), observations.clone());
+        let cost = Arc::clone(&shared.cost);
         let (frontier_trigger, relevance_trigger) =
             (frontier_trigger.clone(), relevance_trigger.clone());
         graph.event(
             spec("fuse", &t.fuse)?,
             &fuse_trigger,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared, CostedTask::Fuse, ctx, |s, ctx| {
                     while let Some(observation) = observations.pop(ctx.start_ns()) {
                         s.fuse(&observation.value)?;
                     }
+                    charge(&cost, CostedTask::Fuse, ctx, s);
                     frontier_trigger.fire(ctx.publish_ns());
                     relevance_trigger.fire(ctx.publish_ns());
                     Ok(())
@@ -237,14 +303,15 @@ pub fn build(
     }
     // frontiers: incremental re-detection in the update boxes.
     {
-        let (state, errors, local_trigger) =
-            (Arc::clone(state), Arc::clone(errors), local_trigger.clone());
+        let (shared, local_trigger) = (shared.clone(), local_trigger.clone());
+        let cost = Arc::clone(&shared.cost);
         graph.event(
             spec("frontiers", &t.frontiers)?,
             &frontier_trigger,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared, CostedTask::Frontiers, ctx, |s, ctx| {
                     s.update_frontiers();
+                    charge(&cost, CostedTask::Frontiers, ctx, s);
                     local_trigger.fire(ctx.publish_ns());
                     Ok(())
                 });
@@ -253,12 +320,12 @@ pub fn build(
     }
     // relevance: rescoring for the current task; relevancy termination.
     {
-        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let shared_here = shared.clone();
         graph.event(
             spec("relevance", &t.relevance)?,
             &relevance_trigger,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared_here, CostedTask::Relevance, ctx, |s, ctx| {
                     s.update_relevance(ctx.start_ns())
                 });
             },
@@ -266,13 +333,14 @@ pub fn build(
     }
     // global_plan: the region, at a fixed rate.
     {
-        let (state, errors, local_trigger) =
-            (Arc::clone(state), Arc::clone(errors), local_trigger.clone());
+        let (shared, local_trigger) = (shared.clone(), local_trigger.clone());
+        let cost = Arc::clone(&shared.cost);
         graph.periodic(
             spec("global_plan", &t.global_plan)?,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared, CostedTask::GlobalPlan, ctx, |s, ctx| {
                     s.plan_global()?;
+                    charge(&cost, CostedTask::GlobalPlan, ctx, s);
                     local_trigger.fire(ctx.publish_ns());
                     Ok(())
                 });
@@ -281,26 +349,29 @@ pub fn build(
     }
     // local_plan: the route, when the map or the target changed.
     {
-        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let shared = shared.clone();
         graph.event(
             spec("local_plan", &t.local_plan)?,
             &local_trigger,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| s.plan_local(ctx.start_ns()));
+                guarded(&shared, CostedTask::LocalPlan, ctx, |s, ctx| {
+                    s.plan_local(ctx.start_ns())
+                });
             },
         )?;
     }
     // vehicle: tracks the route; ends tasks at the goal or the time limit.
     {
-        let (state, errors, local_trigger) =
-            (Arc::clone(state), Arc::clone(errors), local_trigger.clone());
+        let (shared, local_trigger) = (shared.clone(), local_trigger.clone());
+        let cost = Arc::clone(&shared.cost);
         let period_ns = ms_to_ns(t.vehicle.period_ms);
         let mut was_done = true;
         graph.periodic(
             spec("vehicle", &t.vehicle)?,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared, CostedTask::Vehicle, ctx, |s, ctx| {
                     s.step_vehicle(period_ns, ctx.release_ns() + period_ns)?;
+                    charge(&cost, CostedTask::Vehicle, ctx, s);
                     let done = s.vehicle.route_done();
                     if done && !was_done {
                         local_trigger.fire(ctx.publish_ns());
@@ -313,15 +384,19 @@ pub fn build(
     }
     // link: the autopilot over MAVLink (with --mavlink), on the wall clock its timeouts need.
     if lock_link(&link).is_some() {
-        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let shared = shared.clone();
         let wall = RealClock::new();
         graph.periodic(spec("link", &t.link)?, move |ctx: &mut JobContext<'_>| {
             let mut slot = lock_link(&link);
             let Some(link) = slot.as_mut() else {
                 return;
             };
-            guarded(&state, &errors, ctx, |s, _| {
-                let here = s.vehicle_m().map(f64::from);
+            guarded(&shared, CostedTask::Link, ctx, |s, _| {
+                // The link reports where the estimator puts the vehicle, as an autopilot's
+                // EKF would.
+                let Some(here) = s.estimated_vehicle_m().map(|p| p.map(f64::from)) else {
+                    return Ok(());
+                };
                 let target = s.route.first().map(|p| p.map(f64::from));
                 link.step(&wall, here, target)?;
                 Ok(())
@@ -330,7 +405,7 @@ pub fn build(
     }
     // record: the flight recorder's samples.
     if lock_recorder(&recorder).is_some() {
-        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let shared = shared.clone();
         graph.periodic(
             spec("record", &t.record)?,
             move |ctx: &mut JobContext<'_>| {
@@ -338,7 +413,7 @@ pub fn build(
                 let Some(recorder) = slot.as_mut() else {
                     return;
                 };
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared, CostedTask::Record, ctx, |s, ctx| {
                     recorder.sample(s, ctx.release_ns())
                 });
             },
@@ -347,9 +422,11 @@ pub fn build(
     // monitor: progress for people; an interrupt ends the run.
     {
         let state = Arc::clone(state);
+        let cost = Arc::clone(&shared.cost);
         graph.periodic(
             spec("monitor", &t.monitor)?,
             move |ctx: &mut JobContext<'_>| {
+                ctx.set_modelled_exec_ns(cost.exec_ns(CostedTask::Monitor, &NO_WORK));
                 if interrupt
                     .as_ref()
                     .is_some_and(|flag| flag.load(Ordering::Relaxed))

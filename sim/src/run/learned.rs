@@ -17,8 +17,7 @@ use crate::{Intrinsics, SimError};
 
 pub struct LearnedGeometry {
     reconstructor: Reconstructor,
-    /// `geometry.modelled_latency_ms`, for a batch of `steady_frames` (new + overlap).
-    batch_ms: f64,
+    /// A steady batch's frames (new + overlap).
     steady_frames: f64,
     /// The simulated network renders the world itself and finds each frame by its stamp.
     store: Option<FrameStore>,
@@ -38,9 +37,8 @@ impl std::fmt::Debug for LearnedGeometry {
 pub struct Reconstructed {
     /// Observations with metric geometry, in stamp order, ready to fuse.
     pub ready: Vec<Arc<Observation>>,
-    /// Modelled network time of what ran (a batch, or a loop-closure batch), milliseconds:
-    /// the job's modelled latency is the network's.
-    pub network_ms: f64,
+    /// Frames the network ran on (a batch, or a loop-closure batch), for the cost model.
+    pub network_frames: f64,
 }
 
 impl LearnedGeometry {
@@ -48,7 +46,6 @@ impl LearnedGeometry {
         let (model, store) = f3dr_model(config, intrinsics)?;
         Ok(Self {
             reconstructor: Reconstructor::new(&config.geometry, model)?,
-            batch_ms: config.geometry.modelled_latency_ms,
             steady_frames: f64::from(
                 config.geometry.new_frames_per_batch + config.geometry.overlap_frames,
             ),
@@ -79,7 +76,7 @@ impl LearnedGeometry {
         self.waiting.insert(frame.t_ns, Arc::clone(&observation));
         let before = self.reconstructor.report();
         let metric = self.reconstructor.push(geometry_frame, hint)?;
-        let network_ms = self.network_ms(&before, &self.reconstructor.report());
+        let network_frames = self.network_frames(&before, &self.reconstructor.report());
         let mut ready = Vec::with_capacity(metric.len());
         for m in metric {
             // Overlap frames come back once per batch they are in: fused the first time.
@@ -96,12 +93,15 @@ impl LearnedGeometry {
                 geometry: Some(m),
             }));
         }
-        Ok(Reconstructed { ready, network_ms })
+        Ok(Reconstructed {
+            ready,
+            network_frames,
+        })
     }
 
-    /// A batch takes `batch_ms`; a loop batch (the keyframe and its candidates) the share of
-    /// it its frame count is of a steady batch's (the network's cost grows with frames).
-    fn network_ms(&self, before: &GeometryReport, after: &GeometryReport) -> f64 {
+    /// A batch counts as a steady batch's frames; a loop batch as the keyframe and its
+    /// candidates.
+    fn network_frames(&self, before: &GeometryReport, after: &GeometryReport) -> f64 {
         let batches = (after.batches - before.batches) as f64;
         let loop_frames = if after.loop_batches > before.loop_batches {
             (after.loop_batches - before.loop_batches + after.loop_candidates
@@ -109,6 +109,6 @@ impl LearnedGeometry {
         } else {
             0.0
         };
-        self.batch_ms * (batches + loop_frames / self.steady_frames)
+        batches * self.steady_frames + loop_frames
     }
 }

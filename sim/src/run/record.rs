@@ -120,7 +120,10 @@ impl MissionRecorder {
         self.events(s, now_ns)?;
         if s.route != self.last_route {
             self.last_route = s.route.clone();
-            let mut path = vec![s.vehicle_m().map(f64::from)];
+            let here = s
+                .estimated_vehicle_m()
+                .unwrap_or_else(|| s.true_vehicle_m());
+            let mut path = vec![here.map(f64::from)];
             path.extend(s.route.iter().map(|p| p.map(f64::from)));
             let route = foxglove::geojson(&export::geojson(&self.fence, &path));
             self.write(topics::ROUTE, Schema::GeoJson, now_ns, &route)?;

@@ -42,12 +42,16 @@ pub struct MissionResult {
     pub feature_bytes_per_m2: f64,
     pub frames_fused: u64,
     pub gps_fixes_rejected: u64,
+    /// How far the position the map and the planner used was from the truth.
+    pub estimate_error: super::state::EstimateErrorReport,
     pub sim_time_s: f64,
     /// Wall-clock seconds the run took (the only machine-dependent number besides the
     /// measured `compute` statistics and budget overruns of the deadline report).
     pub wall_time_s: f64,
     pub realtime_factor: f64,
     pub kernel_backend: String,
+    /// The cost model that charged each job's time on the virtual clock (`dev`, `orin`).
+    pub cost_profile: String,
     /// Where the vehicle flew, a point per metre (world x, y).
     pub trajectory_m: Vec<[f32; 2]>,
     pub deadlines: halo_runtime::DeadlineReport,

@@ -71,7 +71,10 @@ pub fn render_snapshot(s: &MissionState) -> RgbImage {
             );
         }
     }
-    let here = s.vehicle_m();
+    // The route is in the estimate's frame, like the map.
+    let here = s
+        .estimated_vehicle_m()
+        .unwrap_or_else(|| s.true_vehicle_m());
     let mut previous = here;
     for p in &s.route {
         draw_line(&mut img, &to_pixel, previous, *p, [0, 230, 255]);

@@ -76,6 +76,11 @@ pub struct MissionState {
     pub finished: Option<String>,
     /// The last GPS fix the estimator saw and its estimate, for the flight recorder.
     pub last_gps_fix: Option<GpsFix>,
+    /// Where the estimator puts the vehicle (GPS and the autopilot's velocity): all the map
+    /// and the planner know of it. `None` before the first fix.
+    pub estimate: Option<DVec3>,
+    /// Estimate minus truth, summed over the vehicle steps that had an estimate.
+    estimate_error: EstimateError,
     pub estimated_world_from_body: Option<Affine3A>,
     /// Called with (task index, state) when a task ends, to write snapshots.
     pub on_task_end: Option<TaskEndHook>,
@@ -111,10 +116,7 @@ impl MissionState {
         Ok(Self {
             gps: GpsSensor::new(&config.sim.gps, seed ^ 0x6770_7300)?,
             imu: Imu::new(&config.sim.imu, seed ^ 0x696d_7500),
-            pose: PoseEstimator::new(
-                odometry.position_in_world,
-                5.0 * config.sim.gps.horizontal_sigma_m.max(1.0),
-            ),
+            pose: PoseEstimator::new(5.0 * config.sim.gps.horizontal_sigma_m.max(1.0)),
             config,
             world,
             camera,
@@ -128,19 +130,44 @@ impl MissionState {
             trajectory: vec![odometry.position_in_world.truncate().as_vec2().to_array()],
             finished: None,
             last_gps_fix: None,
+            estimate: None,
+            estimate_error: EstimateError::default(),
             estimated_world_from_body: None,
             on_task_end: None,
             learned,
         })
     }
 
-    pub fn vehicle_m(&self) -> [f32; 2] {
+    /// Where the vehicle truly is: for the oracle, the scores and the simulated sensors only.
+    pub fn true_vehicle_m(&self) -> [f32; 2] {
         self.vehicle
             .odometry()
             .position_in_world
             .truncate()
             .as_vec2()
             .to_array()
+    }
+
+    /// Where the estimator puts the vehicle: what the map, the planner and the link see.
+    pub fn estimated_vehicle_m(&self) -> Option<[f32; 2]> {
+        self.estimate.map(|p| p.truncate().as_vec2().to_array())
+    }
+
+    /// How far the estimate was from the truth over the mission.
+    pub fn estimate_error(&self) -> EstimateErrorReport {
+        self.estimate_error.report()
+    }
+
+    /// The estimator takes a fix (or dead-reckons without one) with the autopilot's velocity.
+    fn estimate_at(&mut self, now_ns: u64, fix: Option<&GpsFix>) {
+        let odometry = self.vehicle.odometry();
+        let velocity = self.imu.velocity(odometry.velocity_in_world);
+        if let Some(fix) = fix {
+            self.last_gps_fix = Some(*fix);
+        }
+        self.estimate = self
+            .pose
+            .update(now_ns, fix.map(|f| f.position_in_world), velocity);
     }
 
     pub fn gps_rejected(&self) -> u64 {
@@ -230,10 +257,11 @@ impl MissionState {
         self.start_task(task.index + 1, now_ns)
     }
 
-    /// Camera: a frame every release once the vehicle moved far enough since the last one.
+    /// Camera: a frame every release once the estimate moved far enough since the last one.
     pub fn capture(&mut self, now_ns: u64, frame: &mut Frame) -> Result<bool, SimError> {
-        let odometry = self.vehicle.odometry();
-        let here = odometry.position_in_world.truncate().as_vec2();
+        let Some(here) = self.estimated_vehicle_m().map(Vec2::from_array) else {
+            return Ok(false);
+        };
         let min_motion = self.config.mapping.min_motion_m as f32;
         if self
             .last_frame_at
@@ -253,22 +281,17 @@ impl MissionState {
     }
 
     /// Where the estimator thinks the camera is (GPS position, IMU attitude), and the fix
-    /// it took.
+    /// taken with the frame (its geotag, and the learned geometry's GPS prior).
     pub fn estimated_world_from_camera(&mut self, now_ns: u64) -> (Affine3A, Option<GpsFix>) {
         let odometry = self.vehicle.odometry();
         let fix = self.gps.measure(now_ns, odometry.position_in_world);
-        let position = self.pose.update(
-            now_ns,
-            fix.map(|f| f.position_in_world),
-            odometry.velocity_in_world,
-        );
+        self.estimate_at(now_ns, fix.as_ref());
+        // `capture` kept the frame only with an estimate, and an update never loses one.
+        let position = self.estimate.unwrap_or(odometry.position_in_world);
         let truth = self.vehicle.world_from_body();
         let (_, rotation, _) = truth.to_scale_rotation_translation();
         let attitude = self.imu.measure(now_ns, rotation).world_from_body;
         let world_from_body = Affine3A::from_rotation_translation(attitude, position.as_vec3());
-        if fix.is_some() {
-            self.last_gps_fix = fix;
-        }
         self.estimated_world_from_body = Some(world_from_body);
         (self.camera.world_from_camera(&world_from_body), fix)
     }
@@ -283,7 +306,7 @@ impl MissionState {
             Some(learned) => learned.push(observation),
             None => Ok(Reconstructed {
                 ready: vec![observation],
-                network_ms: 0.0,
+                network_frames: 0.0,
             }),
         }
     }
@@ -315,8 +338,9 @@ impl MissionState {
 
     /// Frontiers: re-detect inside what changed, then drop those under the vehicle.
     pub fn update_frontiers(&mut self) {
-        let here = self.vehicle_m();
-        self.core.update_frontiers(here);
+        if let Some(here) = self.estimated_vehicle_m() {
+            self.core.update_frontiers(here);
+        }
     }
 
     /// Relevance: rescore what changed; relevancy termination looks at it.
@@ -328,8 +352,9 @@ impl MissionState {
     }
 
     fn check_termination(&mut self, in_view: Option<f32>, now_ns: u64) -> Result<(), SimError> {
+        // The oracle judges where the vehicle truly is.
         let input = TerminationInput {
-            vehicle_m: self.vehicle_m(),
+            vehicle_m: self.true_vehicle_m(),
             max_relevancy_in_view: in_view,
         };
         let done = self
@@ -343,18 +368,17 @@ impl MissionState {
         Ok(())
     }
 
-    fn vehicle_view(&self) -> VehicleView {
-        VehicleView {
-            position_m: self.vehicle_m(),
+    fn vehicle_view(&self) -> Option<VehicleView> {
+        Some(VehicleView {
+            position_m: self.estimated_vehicle_m()?,
             route_done: self.vehicle.route_done(),
-        }
+        })
     }
 
     pub fn plan_global(&mut self) -> Result<(), SimError> {
-        if self.task.is_none() {
+        let (Some(_), Some(vehicle)) = (&self.task, self.vehicle_view()) else {
             return Ok(());
-        }
-        let vehicle = self.vehicle_view();
+        };
         Ok(self.core.plan_global(vehicle)?)
     }
 
@@ -362,10 +386,9 @@ impl MissionState {
         if self.task.is_some() && self.core.map.known_cells() == 0 && self.learned.is_some() {
             self.bootstrap_leg();
         }
-        if self.task.is_none() {
+        let (Some(_), Some(vehicle)) = (&self.task, self.vehicle_view()) else {
             return Ok(());
-        }
-        let vehicle = self.vehicle_view();
+        };
         match self.core.plan_local(vehicle)? {
             None | Some(LocalPlan::Keep) => {}
             Some(LocalPlan::Route(route)) => {
@@ -389,10 +412,12 @@ impl MissionState {
     /// towards the world's centre, half again as long as the batch needs, then the planner
     /// takes over.
     fn bootstrap_leg(&mut self) {
+        let Some(here) = self.estimated_vehicle_m().map(Vec2::from_array) else {
+            return;
+        };
         if !self.route.is_empty() {
             return;
         }
-        let here = Vec2::from_array(self.vehicle_m());
         let bounds = self.world.bounds();
         let towards = ((bounds.min + bounds.max) * 0.5 - here).normalize_or(Vec2::X);
         let length = 1.5
@@ -403,10 +428,23 @@ impl MissionState {
         self.route = vec![end.to_array()];
     }
 
-    /// Vehicle tracking: fly the route; the oracle checks the position; the time limit holds.
+    /// Vehicle tracking: the autopilot flies the route by its estimate; the GPS fixes that
+    /// came meanwhile reach the estimator; the oracle checks the true position; the time
+    /// limit holds.
     pub fn step_vehicle(&mut self, dt_ns: u64, now_ns: u64) -> Result<(), SimError> {
+        let truth = self.vehicle.odometry().position_in_world;
+        if let Some(estimate) = self.estimate {
+            self.vehicle
+                .set_estimate_error((truth - estimate).truncate());
+        }
         self.vehicle.step(dt_ns);
-        let here = self.vehicle_m();
+        let truth = self.vehicle.odometry().position_in_world;
+        let fix = self.gps.poll(now_ns, truth);
+        self.estimate_at(now_ns, fix.as_ref());
+        if let Some(estimate) = self.estimate {
+            self.estimate_error.add(estimate - truth);
+        }
+        let here = self.true_vehicle_m();
         if self
             .trajectory
             .last()
@@ -424,8 +462,40 @@ impl MissionState {
         }
         Ok(())
     }
+}
 
-    pub fn position(&self) -> DVec3 {
-        self.vehicle.odometry().position_in_world
+/// Estimate minus truth over a mission, horizontally.
+#[derive(Debug, Clone, Default)]
+struct EstimateError {
+    sum: DVec3,
+    sum_sq: f64,
+    max: f64,
+    samples: u64,
+}
+
+impl EstimateError {
+    fn add(&mut self, error: DVec3) {
+        let e = error.truncate();
+        self.sum += e.extend(0.0);
+        self.sum_sq += e.length_squared();
+        self.max = self.max.max(e.length());
+        self.samples += 1;
     }
+
+    fn report(&self) -> EstimateErrorReport {
+        let n = self.samples.max(1) as f64;
+        EstimateErrorReport {
+            mean_m: [self.sum.x / n, self.sum.y / n],
+            rms_m: (self.sum_sq / n).sqrt(),
+            max_m: self.max,
+        }
+    }
+}
+
+/// How far the estimate the planner used was from the truth (east, north), metres.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EstimateErrorReport {
+    pub mean_m: [f64; 2],
+    pub rms_m: f64,
+    pub max_m: f64,
 }

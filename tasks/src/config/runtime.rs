@@ -2,6 +2,7 @@ use halo_runtime::{MissAction, OverflowPolicy, OverrunPolicy, QueueSpec, TaskTim
 use serde::{Deserialize, Serialize};
 
 use super::check::{Checker, Validate};
+use crate::mission::CostProfile;
 
 /// The runtime: every task's timing contract, queue capacities, real-time thread setup.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -9,6 +10,9 @@ use super::check::{Checker, Validate};
 pub struct RuntimeSection {
     /// Virtual-clock processors jobs are dispatched on (priority order, non-preemptive).
     pub virtual_cores: u32,
+    /// What each job costs on the virtual clock (`mission::CostModel`): `dev` (this
+    /// project's 2-core development machine) or `orin` (a Jetson AGX Orin).
+    pub cost_profile: CostProfile,
     /// After this many deadline misses in a row a task triggers `on_consecutive_misses`.
     pub consecutive_miss_limit: u32,
     pub on_consecutive_misses: MissAction,
@@ -25,6 +29,7 @@ impl Default for RuntimeSection {
     fn default() -> Self {
         Self {
             virtual_cores: 4,
+            cost_profile: CostProfile::Dev,
             consecutive_miss_limit: 10,
             on_consecutive_misses: MissAction::Log,
             sched_fifo: false,

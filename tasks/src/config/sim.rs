@@ -85,6 +85,9 @@ pub struct GpsNoiseConfig {
     /// Probability that a fix is a gross outlier.
     pub outlier_probability: f64,
     pub outlier_sigma_m: f64,
+    /// A constant offset of every fix (east, north, up), metres: a receiver's multipath
+    /// or datum error, which the map and the planner inherit while the scores do not.
+    pub bias_m: [f64; 3],
 }
 
 impl Default for GpsNoiseConfig {
@@ -97,6 +100,7 @@ impl Default for GpsNoiseConfig {
             dropout_probability: 0.0,
             outlier_probability: 0.0,
             outlier_sigma_m: 30.0,
+            bias_m: [0.0; 3],
         }
     }
 }
@@ -126,6 +130,12 @@ impl Validate for GpsNoiseConfig {
             "a probability",
         );
         check.non_negative("outlier_sigma_m", self.outlier_sigma_m, "metres");
+        if !self.bias_m.iter().all(|v| v.is_finite()) {
+            check.fail(
+                "bias_m",
+                format!("expected finite metres, got {:?}", self.bias_m),
+            );
+        }
     }
 }
 
@@ -134,12 +144,17 @@ impl Validate for GpsNoiseConfig {
 #[serde(default, deny_unknown_fields)]
 pub struct ImuNoiseConfig {
     pub attitude_sigma_deg: f64,
+    /// Noise of the autopilot's velocity estimate (per axis, per sample), which the pose
+    /// estimator dead-reckons with between fixes: PX4's EKF2 reports ~0.1 m/s in steady
+    /// flight with GPS.
+    pub velocity_sigma_mps: f64,
 }
 
 impl Default for ImuNoiseConfig {
     fn default() -> Self {
         Self {
             attitude_sigma_deg: 0.1,
+            velocity_sigma_mps: 0.1,
         }
     }
 }
@@ -147,6 +162,7 @@ impl Default for ImuNoiseConfig {
 impl Validate for ImuNoiseConfig {
     fn validate(&self, check: &mut Checker) {
         check.non_negative("attitude_sigma_deg", self.attitude_sigma_deg, "degrees");
+        check.non_negative("velocity_sigma_mps", self.velocity_sigma_mps, "m/s");
     }
 }
 

@@ -64,7 +64,7 @@ impl RelevancyGrid {
         kernels: &mut Kernels,
         map: &SemanticMap,
         task: Vec<f32>,
-    ) -> Result<(), Error> {
+    ) -> Result<usize, Error> {
         self.task = task;
         self.values.iter_mut().for_each(|v| *v = 0.0);
         let all = CellBox {
@@ -76,15 +76,15 @@ impl RelevancyGrid {
         self.update(kernels, map, &all)
     }
 
-    /// Rescores the observed cells of `region`.
+    /// Rescores the observed cells of `region`; how many it rescored.
     pub fn update(
         &mut self,
         kernels: &mut Kernels,
         map: &SemanticMap,
         region: &CellBox,
-    ) -> Result<(), Error> {
+    ) -> Result<usize, Error> {
         if self.task.is_empty() || region.is_empty() {
-            return Ok(());
+            return Ok(0);
         }
         self.cells.clear();
         self.slots.clear();
@@ -116,6 +116,6 @@ impl RelevancyGrid {
         for (cell, score) in self.cells.iter().zip(&self.scores) {
             self.values[*cell as usize] = *score;
         }
-        Ok(())
+        Ok(self.cells.len())
     }
 }

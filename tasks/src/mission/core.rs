@@ -4,6 +4,7 @@
 
 use halo_kernels::{Capacity, CellBox, DepthFrame, FeatureMap, GridGeometry, Kernels};
 
+use super::cost::Work;
 use crate::Error;
 use crate::config::HaloConfig;
 use crate::mapping::{FrontierMap, FrontierParams, RelevancyGrid, SemanticMap};
@@ -26,7 +27,12 @@ pub struct MapCore {
     /// Boxes fused since frontiers / relevancy last ran.
     pub pending_frontier_box: CellBox,
     pub pending_relevance_box: CellBox,
+    /// A new task's embedding, until the relevance task has rescored the whole map with it.
+    pending_task: Option<Vec<f32>>,
     pub frames_fused: u64,
+    /// What the calls since the last `take_work` did, for the cost model.
+    work: Work,
+    search_inflate_cells: u32,
 }
 
 impl std::fmt::Debug for MapCore {
@@ -111,16 +117,40 @@ impl MapCore {
             planner,
             pending_frontier_box: CellBox::EMPTY,
             pending_relevance_box: CellBox::EMPTY,
+            pending_task: None,
             frames_fused: 0,
+            work: Work::default(),
+            search_inflate_cells: f.search_inflate_cells,
         })
     }
 
-    /// A new task: its text embedding rescores the whole map and the planner starts over.
+    /// A new task: the planner starts over, and the next relevance job rescores the whole
+    /// map with the task's embedding (one long job, charged to that task); until then the
+    /// planners wait, since the relevancy still scores the old task.
     pub fn set_task(&mut self, embedding: Vec<f32>) -> Result<(), Error> {
-        self.relevancy
-            .set_task(&mut self.kernels, &self.map, embedding)?;
+        self.pending_task = Some(embedding);
         self.planner.reset();
         Ok(())
+    }
+
+    /// True while a new task waits for its rescore: the relevance task must run.
+    pub fn rescore_pending(&self) -> bool {
+        self.pending_task.is_some()
+    }
+
+    /// What the calls since the last take did; the counters start again from zero.
+    pub fn take_work(&mut self) -> Work {
+        std::mem::take(&mut self.work)
+    }
+
+    /// What the calls since the last `take_work` did so far.
+    pub fn work(&self) -> Work {
+        self.work
+    }
+
+    /// Work a job did outside the core (a frame taken, network frames), charged with it.
+    pub fn add_work(&mut self, work: &Work) {
+        self.work.add(work);
     }
 
     /// One frame's metric depth and patch features into the map.
@@ -135,6 +165,12 @@ impl MapCore {
         };
         let update = self.map.fuse(&mut self.kernels, depth, &features)?;
         self.frames_fused += 1;
+        self.work.add(&Work {
+            items: 1.0,
+            pixels: f64::from(depth.width) * f64::from(depth.height),
+            cells: box_cells(&update.update_box),
+            ..Work::default()
+        });
         self.pending_frontier_box.merge(&update.update_box);
         self.pending_relevance_box.merge(&update.update_box);
         Ok(())
@@ -144,6 +180,9 @@ impl MapCore {
     pub fn update_frontiers(&mut self, vehicle_m: [f32; 2]) {
         let update_box = std::mem::take(&mut self.pending_frontier_box);
         if !update_box.is_empty() {
+            let k = f64::from(2 * self.search_inflate_cells);
+            let (w, h) = box_dims(&update_box);
+            self.work.cells += (w + k) * (h + k);
             self.frontiers.update(&self.map, update_box);
         }
         self.frontiers.clear_near(vehicle_m);
@@ -152,12 +191,23 @@ impl MapCore {
     /// Rescores what changed; the highest relevancy in it (`None`: nothing changed), which
     /// relevancy termination looks at.
     pub fn update_relevance(&mut self) -> Result<Option<f32>, Error> {
+        if let Some(embedding) = self.pending_task.take() {
+            let rescored = self
+                .relevancy
+                .set_task(&mut self.kernels, &self.map, embedding)?;
+            self.work.cells += rescored as f64;
+            // Everything was rescored; what the box held is in that.
+            self.pending_relevance_box = CellBox::EMPTY;
+            return Ok(None);
+        }
         let region = std::mem::take(&mut self.pending_relevance_box);
         if region.is_empty() {
             return Ok(None);
         }
-        self.relevancy
+        let rescored = self
+            .relevancy
             .update(&mut self.kernels, &self.map, &region)?;
+        self.work.cells += rescored as f64;
         let mut max_in_view = 0.0f32;
         for iy in region.min_y..=region.max_y {
             for ix in region.min_x..=region.max_x {
@@ -169,18 +219,20 @@ impl MapCore {
 
     /// The global planner's region choice; nothing while the map is empty.
     pub fn plan_global(&mut self, vehicle: VehicleView) -> Result<(), Error> {
-        if self.map.known_cells() == 0 {
+        if self.map.known_cells() == 0 || self.pending_task.is_some() {
             return Ok(());
         }
+        self.work.cells += self.map.known_cells() as f64;
         let input = planner_input(&self.map, &self.relevancy, &self.frontiers, vehicle);
         self.planner.plan_global(&input)
     }
 
     /// The local planner's route; `None` while the map is empty.
     pub fn plan_local(&mut self, vehicle: VehicleView) -> Result<Option<LocalPlan>, Error> {
-        if self.map.known_cells() == 0 {
+        if self.map.known_cells() == 0 || self.pending_task.is_some() {
             return Ok(None);
         }
+        self.work.nodes += self.frontiers.clusters().len() as f64;
         let input = planner_input(&self.map, &self.relevancy, &self.frontiers, vehicle);
         self.planner.plan_local(&input).map(Some)
     }
@@ -200,4 +252,19 @@ fn planner_input<'a>(
         vehicle_m: vehicle.position_m,
         route_done: vehicle.route_done,
     }
+}
+
+fn box_dims(b: &CellBox) -> (f64, f64) {
+    if b.is_empty() {
+        return (0.0, 0.0);
+    }
+    (
+        f64::from(b.max_x - b.min_x + 1),
+        f64::from(b.max_y - b.min_y + 1),
+    )
+}
+
+fn box_cells(b: &CellBox) -> f64 {
+    let (w, h) = box_dims(b);
+    w * h
 }

@@ -1,9 +1,11 @@
 //! Missions: tasks in language revealed one at a time, and when a task counts as done.
 
 mod core;
+mod cost;
 mod termination;
 
 pub use core::{MapCore, VehicleView};
+pub use cost::{CostModel, CostProfile, CostedTask, TaskCost, Work};
 
 pub use termination::{
     OracleTermination, RelevancyTermination, Termination, TerminationInput, termination_for,

@@ -13,6 +13,7 @@ use super::state::{FlightState, GatedFrame};
 use crate::Error;
 use crate::geometry::MetricFrame;
 use crate::link::{FlightLink, Geodetic};
+use crate::mission::{CostModel, CostedTask, Work};
 use crate::perception::{ImageEncoder, PatchFeatures, RgbImage};
 
 /// The first error any task hit; the run stops on it.
@@ -28,20 +29,45 @@ fn keep_error(errors: &ErrorSlot, ctx: &JobContext<'_>, e: Error) {
     ctx.request_stop("a task failed");
 }
 
-/// Runs `body` on the state; an error is kept and stops the run; a finished mission too.
+/// What every task body that locks the state shares.
+#[derive(Clone)]
+struct Shared {
+    state: Arc<Mutex<FlightState>>,
+    errors: ErrorSlot,
+    cost: Arc<CostModel>,
+    /// Fired when a task change left the whole map to rescore.
+    relevance: Trigger,
+}
+
+/// Runs `body` on the state as a job of `task`, charging what the map core counted on the
+/// virtual clock (on the real clock the time is measured); an error is kept and stops the
+/// run; a finished mission too.
 fn guarded(
-    state: &Mutex<FlightState>,
-    errors: &ErrorSlot,
+    shared: &Shared,
+    task: CostedTask,
     ctx: &mut JobContext<'_>,
     body: impl FnOnce(&mut FlightState, &mut JobContext<'_>) -> Result<(), Error>,
 ) {
-    let mut s = lock(state);
-    if let Err(e) = body(&mut s, ctx) {
-        keep_error(errors, ctx, e);
+    let mut s = lock(&shared.state);
+    let result = body(&mut s, ctx);
+    let work = s.core.take_work();
+    ctx.set_modelled_exec_ns(shared.cost.exec_ns(task, &work));
+    if let Err(e) = result {
+        keep_error(&shared.errors, ctx, e);
+    }
+    if s.core.rescore_pending() {
+        shared.relevance.fire(ctx.publish_ns());
     }
     if let Some(reason) = &s.finished {
         ctx.request_stop(reason.clone());
     }
+}
+
+/// Charges the job for what the map core counted so far. A job charges before it
+/// publishes, since its outputs are stamped with its modelled end; [`guarded`] charges the
+/// whole job again at its end.
+fn charge(cost: &CostModel, task: CostedTask, ctx: &mut JobContext<'_>, s: &FlightState) {
+    ctx.set_modelled_exec_ns(cost.exec_ns(task, &s.core.work()));
 }
 
 /// The parts the graph's tasks own besides the shared state.
@@ -121,6 +147,19 @@ pub fn build(
     let frontier_trigger = Trigger::new();
     let relevance_trigger = Trigger::new();
     let local_trigger = Trigger::new();
+    let g = &config.geometry;
+    let cost = Arc::new(CostModel::new(
+        rt.cost_profile,
+        config.perception.modelled_latency_ms,
+        g.modelled_latency_ms,
+        f64::from(g.new_frames_per_batch + g.overlap_frames),
+    ));
+    let shared = Shared {
+        state: Arc::clone(state),
+        errors: Arc::clone(errors),
+        cost: Arc::clone(&cost),
+        relevance: relevance_trigger.clone(),
+    };
     let frames: Queue<GatedFrame> =
         Queue::triggering("frames", &rt.queues.frames, &perceive_trigger);
     let perceived: Queue<(GatedFrame, PatchFeatures)> =
@@ -140,9 +179,11 @@ pub fn build(
             frames.clone(),
             Arc::clone(&source_done),
         );
+        let cost_camera = Arc::clone(&cost);
         graph.periodic(
             t.camera.to_spec("camera")?,
             move |ctx: &mut JobContext<'_>| {
+                ctx.set_modelled_exec_ns(cost_camera.exec_ns(CostedTask::Camera, &Work::default()));
                 let frame = match source.next_frame(ctx.release_ns()) {
                     Ok(frame) => frame,
                     Err(e) => return keep_error(&errors, ctx, e),
@@ -153,6 +194,12 @@ pub fn build(
                 let Some(frame) = frame else {
                     return;
                 };
+                let taken = Work {
+                    items: 1.0,
+                    pixels: f64::from(frame.width) * f64::from(frame.height),
+                    ..Work::default()
+                };
+                ctx.set_modelled_exec_ns(cost_camera.exec_ns(CostedTask::Camera, &taken));
                 let gated = {
                     let mut s = lock(&state);
                     if let Some(fix) = &frame.fix
@@ -179,11 +226,19 @@ pub fn build(
         );
         let e = &config.perception.image_encoder;
         let size = (e.width, e.height);
+        let cost = Arc::clone(&cost);
         graph.event(
             t.perceive.to_spec("perceive")?,
             &perceive_trigger,
             move |ctx: &mut JobContext<'_>| {
+                let mut work = Work::default();
                 while let Some(gated) = frames.pop(ctx.start_ns()) {
+                    work.add(&Work {
+                        items: 1.0,
+                        pixels: f64::from(size.0) * f64::from(size.1),
+                        ..Work::default()
+                    });
+                    ctx.set_modelled_exec_ns(cost.exec_ns(CostedTask::Perceive, &work));
                     let mut features = PatchFeatures::default();
                     if let Err(e) = encode(encoder.as_mut(), size, &gated.value, &mut features) {
                         return keep_error(&errors, ctx, e);
@@ -197,14 +252,22 @@ pub fn build(
     // reconstruct: the F3DR network, scale, ICP and the pose graph, outside the state lock.
     {
         let (state, errors, metric) = (Arc::clone(state), Arc::clone(errors), metric.clone());
+        let cost = Arc::clone(&cost);
+        let steady = f64::from(g.new_frames_per_batch + g.overlap_frames);
         graph.event(
             t.reconstruct.to_spec("reconstruct")?,
             &reconstruct_trigger,
             move |ctx: &mut JobContext<'_>| {
                 let mut r = lock(&reconstruction);
+                let mut work = Work::default();
                 while let Some(item) = perceived.pop(ctx.start_ns()) {
                     let (gated, features) = item.value;
-                    match r.push(&gated, features) {
+                    let before = r.network_frames(steady);
+                    let pushed = r.push(&gated, features);
+                    work.items += 1.0;
+                    work.frames += r.network_frames(steady) - before;
+                    ctx.set_modelled_exec_ns(cost.exec_ns(CostedTask::Reconstruct, &work));
+                    match pushed {
                         Ok(ready) => {
                             lock(&state).counts.reconstructed += ready.len() as u64;
                             for m in ready {
@@ -219,17 +282,19 @@ pub fn build(
     }
     // fuse: metric depth, pose and features into the map.
     {
-        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let shared = shared.clone();
+        let cost = Arc::clone(&cost);
         let (frontier_trigger, relevance_trigger) =
             (frontier_trigger.clone(), relevance_trigger.clone());
         graph.event(
             t.fuse.to_spec("fuse")?,
             &fuse_trigger,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared, CostedTask::Fuse, ctx, |s, ctx| {
                     while let Some(m) = metric.pop(ctx.start_ns()) {
                         s.fuse(&m.value.0, &m.value.1)?;
                     }
+                    charge(&cost, CostedTask::Fuse, ctx, s);
                     frontier_trigger.fire(ctx.publish_ns());
                     relevance_trigger.fire(ctx.publish_ns());
                     Ok(())
@@ -238,14 +303,15 @@ pub fn build(
         )?;
     }
     {
-        let (state, errors, local_trigger) =
-            (Arc::clone(state), Arc::clone(errors), local_trigger.clone());
+        let (shared, local_trigger) = (shared.clone(), local_trigger.clone());
+        let cost = Arc::clone(&cost);
         graph.event(
             t.frontiers.to_spec("frontiers")?,
             &frontier_trigger,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared, CostedTask::Frontiers, ctx, |s, ctx| {
                     s.update_frontiers();
+                    charge(&cost, CostedTask::Frontiers, ctx, s);
                     local_trigger.fire(ctx.publish_ns());
                     Ok(())
                 });
@@ -253,25 +319,26 @@ pub fn build(
         )?;
     }
     {
-        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let shared = shared.clone();
         graph.event(
             t.relevance.to_spec("relevance")?,
             &relevance_trigger,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared, CostedTask::Relevance, ctx, |s, ctx| {
                     s.update_relevance(ctx.start_ns())
                 });
             },
         )?;
     }
     {
-        let (state, errors, local_trigger) =
-            (Arc::clone(state), Arc::clone(errors), local_trigger.clone());
+        let (shared, local_trigger) = (shared.clone(), local_trigger.clone());
+        let cost = Arc::clone(&cost);
         graph.periodic(
             t.global_plan.to_spec("global_plan")?,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared, CostedTask::GlobalPlan, ctx, |s, ctx| {
                     s.plan_global()?;
+                    charge(&cost, CostedTask::GlobalPlan, ctx, s);
                     local_trigger.fire(ctx.publish_ns());
                     Ok(())
                 });
@@ -279,22 +346,24 @@ pub fn build(
         )?;
     }
     {
-        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let shared = shared.clone();
         graph.event(
             t.local_plan.to_spec("local_plan")?,
             &local_trigger,
             move |ctx: &mut JobContext<'_>| {
-                guarded(&state, &errors, ctx, |s, ctx| s.plan_local(ctx.start_ns()));
+                guarded(&shared, CostedTask::LocalPlan, ctx, |s, ctx| {
+                    s.plan_local(ctx.start_ns())
+                });
             },
         )?;
     }
     // link: the autopilot's position in, the next hop of the route out.
     {
-        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let shared = shared.clone();
         let wall = RealClock::new();
         graph.periodic(t.link.to_spec("link")?, move |ctx: &mut JobContext<'_>| {
             let mut link = lock(&link);
-            guarded(&state, &errors, ctx, |s, _| {
+            guarded(&shared, CostedTask::Link, ctx, |s, _| {
                 if let Some(p) = link.link().last_position() {
                     let at = Geodetic {
                         lat_deg: p.lat_deg,
@@ -315,7 +384,7 @@ pub fn build(
     }
     // record: the flight recorder's samples.
     if lock(&log).is_some() {
-        let (state, errors) = (Arc::clone(state), Arc::clone(errors));
+        let shared = shared.clone();
         graph.periodic(
             t.record.to_spec("record")?,
             move |ctx: &mut JobContext<'_>| {
@@ -323,7 +392,7 @@ pub fn build(
                 let Some(log) = slot.as_mut() else {
                     return;
                 };
-                guarded(&state, &errors, ctx, |s, ctx| {
+                guarded(&shared, CostedTask::Record, ctx, |s, ctx| {
                     log.sample(s, ctx.release_ns())
                 });
             },
@@ -333,9 +402,11 @@ pub fn build(
     {
         let (frames, perceived, metric) = (frames.clone(), perceived_watch, metric_watch);
         let mut drained_since: Option<u64> = None;
+        let cost = Arc::clone(&cost);
         graph.periodic(
             t.monitor.to_spec("monitor")?,
             move |ctx: &mut JobContext<'_>| {
+                ctx.set_modelled_exec_ns(cost.exec_ns(CostedTask::Monitor, &Work::default()));
                 if interrupt
                     .as_ref()
                     .is_some_and(|flag| flag.load(Ordering::Relaxed))
