@@ -1,5 +1,5 @@
-//! The mission's task graph: each box of DESIGN.md's data flow as a runtime task with the
-//! timing from config, sharing one [`MissionState`].
+//! The mission's task graph: each box of ARCHITECTURE.md's mission graph as a runtime task
+//! with the timing from config, sharing one [`MissionState`].
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};

@@ -10,7 +10,7 @@ use halo_tasks::config::HaloConfig;
 use halo_tasks::geometry::{GeometryFrame, GeometryReport, Reconstructor};
 use halo_tasks::perception::place_descriptor;
 
-use super::state::Observation;
+use super::observation::Observation;
 use crate::conversions::{isometry, vector};
 use crate::f3dr::{FrameStore, f3dr_model};
 use crate::{Intrinsics, SimError};

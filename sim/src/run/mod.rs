@@ -4,6 +4,7 @@
 mod geo;
 mod graph;
 mod learned;
+mod observation;
 mod record;
 mod replay;
 mod result;

@@ -7,12 +7,12 @@ use std::sync::Arc;
 use glam::{Affine3A, DVec3, Mat4, Vec2};
 use halo_kernels::{DepthFrame, Intrinsics as KernelIntrinsics};
 use halo_tasks::config::{GeometrySource, HaloConfig};
-use halo_tasks::geometry::MetricFrame;
 use halo_tasks::mission::{MapCore, Termination, TerminationInput, VehicleView, termination_for};
-use halo_tasks::perception::{PatchFeatures, TextEncoder};
+use halo_tasks::perception::TextEncoder;
 use halo_tasks::planning::LocalPlan;
 
 use super::learned::{LearnedGeometry, Reconstructed};
+pub use super::observation::{CapturedFrame, Observation};
 use super::result::{TaskResult, competitive_ratio};
 use super::track::PoseEstimator;
 use crate::camera::{Frame, NadirCamera};
@@ -32,26 +32,6 @@ pub struct ActiveTask {
     /// The nearest goal was within the goal radius when the task began.
     pub started_at_goal: bool,
     termination: Option<Box<dyn Termination>>,
-}
-
-/// A frame with the pose the estimator believed when it was taken.
-#[derive(Debug)]
-pub struct CapturedFrame {
-    /// Shared with the simulated F3DR's frame store under learned geometry.
-    pub frame: Arc<Frame>,
-    pub world_from_camera_estimate: Affine3A,
-    /// The fix taken with the frame (`None` in a dropout): the learned geometry's GPS prior.
-    pub gps_fix: Option<GpsFix>,
-}
-
-/// A frame and its patch features, ready to fuse.
-#[derive(Debug)]
-pub struct Observation {
-    pub captured: std::sync::Arc<CapturedFrame>,
-    pub features: PatchFeatures,
-    /// Reconstructed depth and pose (`mapping.geometry = "f3dr"`); `None`: the renderer's
-    /// depth at the estimated pose.
-    pub geometry: Option<MetricFrame>,
 }
 
 /// Called with the state and the task index when a task ends (the run writes snapshots).

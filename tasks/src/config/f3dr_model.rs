@@ -2,8 +2,8 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
+use super::accelerator::Accelerator;
 use super::check::{Checker, Validate};
-use super::perception::Accelerator;
 
 /// Which network reconstructs the batches, `[geometry.model]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

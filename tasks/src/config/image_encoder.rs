@@ -2,8 +2,8 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
+use super::accelerator::Accelerator;
 use super::check::{Checker, Validate};
-use super::perception::Accelerator;
 
 /// The onboard dense image encoder (`halo fly`; the simulator models its own): an ONNX model
 /// whose patch features live in the text encoder's space, run by tract.

@@ -4,6 +4,7 @@
 //! overrides only what it names. Loading checks everything once and reports every problem
 //! with the file and dotted key that caused it; unknown keys are errors, with a suggestion.
 
+mod accelerator;
 mod camera;
 mod check;
 mod f3dr_model;
@@ -25,6 +26,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+pub use accelerator::Accelerator;
 pub use camera::CameraConfig;
 pub use check::{Checker, Validate};
 pub use f3dr_model::{F3drBackend, F3drModelConfig, TractF3drConfig};
@@ -34,7 +36,7 @@ pub use link::{CommandMode, FailsafeAction, LinkConfig, SigningConfig};
 pub use loop_closure::LoopClosureConfig;
 pub use mapping::{FeatureStorage, FrontierConfig, GeometrySource, KernelBackend, MappingConfig};
 pub use mission::{MissionConfig, TaskConfig, TerminationKind};
-pub use perception::{Accelerator, PerceptionConfig, RelevancyConfig, TextEncoderConfig};
+pub use perception::{PerceptionConfig, RelevancyConfig, TextEncoderConfig};
 pub use planner::{PLANNERS, PlannerConfig};
 pub use recorder::RecorderConfig;
 pub use runtime::{DemoConfig, DemoTask, RuntimeSection, SystemQueues, SystemTasks};

@@ -70,7 +70,7 @@ impl Validate for QueueSpec {
     }
 }
 
-/// The periodic and event tasks of halo's task graph (DESIGN.md), each with its contract.
+/// The periodic and event tasks of halo's task graph (ARCHITECTURE.md), each with its contract.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SystemTasks {

@@ -10,7 +10,7 @@ use factrs::robust::Huber;
 use factrs::variables::{SE3, SO3};
 use nalgebra::{Const, Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
-use super::pose_graph::{PoseGraphParams, Sigmas6};
+use super::pose_graph_params::{PoseGraphParams, Sigmas6};
 
 /// `X(i)` is the factrs key of node `i`; typed so factrs rejects non-SE3 use.
 /// In a private module because the macro declares a `pub struct`.

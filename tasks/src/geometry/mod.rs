@@ -16,6 +16,7 @@ mod gps_gate;
 pub mod icp;
 mod loop_closure;
 mod pose_graph;
+mod pose_graph_params;
 #[cfg(test)]
 mod pose_graph_tests;
 mod reconstructor;

@@ -28,6 +28,8 @@ use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use super::factrs_glue::{FactorSpec, X, build_graph, build_values, isometry_from_se3};
 use super::gps_gate::{GpsDecision, GpsFix, GpsGate};
+pub use super::pose_graph_params::{PoseGraphParams, Sigmas6};
+use super::pose_graph_params::{check_sigmas, geo};
 use crate::Error;
 
 type Result<T> = std::result::Result<T, Error>;
@@ -51,83 +53,6 @@ pub enum BetweenKind {
     Icp,
     /// Loop closure between non-consecutive submaps.
     LoopClosure,
-}
-
-/// Sigmas of a 6-dof relative pose, in factrs's tangent order:
-/// `[rx, ry, rz]` in radians (rotation vector) then `[tx, ty, tz]` in metres.
-pub type Sigmas6 = [f64; 6];
-
-/// Tuning of the graph; `Default` is HALO's configuration.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PoseGraphParams {
-    /// Prior sigma (all 6 dims) pinning the first node at its initial pose, in a graph
-    /// without GPS priors.
-    pub anchor_sigma: f64,
-    /// The anchor's sigmas once the graph has a GPS prior: loose in translation.
-    pub anchor_with_gps: Sigmas6,
-    /// Sigmas of F3DR between factors.
-    pub f3dr_sigma: Sigmas6,
-    /// Sigmas of colored-ICP between factors.
-    pub icp_sigma: Sigmas6,
-    /// Sigmas of loop-closure between factors.
-    pub loop_sigma: Sigmas6,
-    /// Default GPS position sigma per axis (east, north, up), metres.
-    pub gps_sigma_m: Vector3<f64>,
-    /// Huber threshold on the whitened GPS residual norm, in sigmas.
-    pub gps_huber_k: f64,
-    /// LM iteration cap per `optimize` call.
-    pub max_iterations: usize,
-    /// Stop when the cost decreases by less than this fraction.
-    pub relative_tolerance: f64,
-    /// Stop when the cost decreases by less than this amount.
-    pub absolute_tolerance: f64,
-}
-
-impl Default for PoseGraphParams {
-    fn default() -> Self {
-        Self {
-            anchor_sigma: 1e-6,
-            anchor_with_gps: [0.005, 0.005, 0.005, 1e3, 1e3, 1e3],
-            f3dr_sigma: [0.1; 6],
-            icp_sigma: [0.1; 6],
-            loop_sigma: [0.1; 6],
-            gps_sigma_m: Vector3::repeat(3.0),
-            gps_huber_k: 1.345,
-            max_iterations: 100,
-            relative_tolerance: 1e-6,
-            absolute_tolerance: 1e-6,
-        }
-    }
-}
-
-impl PoseGraphParams {
-    fn validate(&self) -> Result<()> {
-        check_sigma("anchor_sigma", self.anchor_sigma)?;
-        check_sigmas("anchor_with_gps", &self.anchor_with_gps)?;
-        check_sigmas("f3dr_sigma", &self.f3dr_sigma)?;
-        check_sigmas("icp_sigma", &self.icp_sigma)?;
-        check_sigmas("loop_sigma", &self.loop_sigma)?;
-        check_sigmas("gps_sigma_m", self.gps_sigma_m.as_slice())?;
-        // Infinite k is allowed: it turns Huber into plain least squares.
-        if self.gps_huber_k.is_nan() || self.gps_huber_k <= 0.0 {
-            return Err(geo(format!(
-                "gps_huber_k must be > 0, got {}",
-                self.gps_huber_k
-            )));
-        }
-        if self.max_iterations == 0 {
-            return Err(geo("max_iterations must be > 0".into()));
-        }
-        for (name, v) in [
-            ("relative_tolerance", self.relative_tolerance),
-            ("absolute_tolerance", self.absolute_tolerance),
-        ] {
-            if !v.is_finite() || v < 0.0 {
-                return Err(geo(format!("{name} must be finite and >= 0, got {v}")));
-            }
-        }
-        Ok(())
-    }
 }
 
 /// Why LM stopped.
@@ -512,22 +437,4 @@ fn check_isometry(iso: &Isometry3<f64>) -> std::result::Result<(), String> {
         return Err(format!("rotation {:?}", q.coords));
     }
     Ok(())
-}
-
-fn check_sigma(what: &str, sigma: f64) -> Result<()> {
-    if sigma.is_finite() && sigma > 0.0 {
-        Ok(())
-    } else {
-        Err(geo(format!(
-            "{what}: sigma must be > 0 and finite, got {sigma}"
-        )))
-    }
-}
-
-fn check_sigmas(what: &str, sigmas: &[f64]) -> Result<()> {
-    sigmas.iter().try_for_each(|&s| check_sigma(what, s))
-}
-
-fn geo(reason: String) -> Error {
-    Error::Geometry(reason)
 }

@@ -1,5 +1,5 @@
-//! `halo fly`'s task graph: DESIGN.md's data flow as runtime tasks on the real clock, with
-//! the timing from config; the shared state is locked only for short task bodies.
+//! `halo fly`'s task graph: ARCHITECTURE.md's mission graph as runtime tasks on the real
+//! clock, with the timing from config; the shared state is locked only for short task bodies.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
