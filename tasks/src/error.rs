@@ -18,19 +18,20 @@ pub enum Error {
     /// The planner was given something it cannot plan over.
     #[error("planner: {0}")]
     Planner(String),
-    /// The flight link's plan, fence or waypoint graph cannot be used.
+    /// The flight link's plan, fence or waypoint graph cannot be used, or the autopilot
+    /// conversation refused a request.
     #[error("flight link: {0}")]
-    Link(String),
+    Link(#[from] LinkError),
     /// Reconstruction input or solver trouble (empty clouds, NaN points, a failed solve).
     #[error("geometry: {0}")]
-    Geometry(String),
+    Geometry(#[from] GeometryError),
     #[error(transparent)]
     Wire(#[from] halo_wire::WireError),
     #[error(transparent)]
     Runtime(#[from] halo_runtime::RuntimeError),
     /// A replayed sequence (`halo fly --replay`) is missing, malformed or unreadable.
     #[error("replay: {0}")]
-    Replay(String),
+    Replay(#[from] ReplayError),
     #[error("flight recorder {path}: {reason}")]
     Record { path: PathBuf, reason: String },
     #[error("{path}: {source}")]
@@ -39,6 +40,84 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+}
+
+/// What went wrong in the geometry pipeline, by kind.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GeometryError {
+    /// A parameter outside its range.
+    #[error("{name}: {reason}")]
+    Parameter { name: String, reason: String },
+    /// An input that is NaN or infinite (a pose, a fix, a point, a covariance).
+    #[error("{what} is not finite: {value}")]
+    NonFinite { what: String, value: String },
+    /// A network's output that does not fit its input or cannot be a reconstruction.
+    #[error("{what}: {reason}")]
+    ModelOutput { what: String, reason: String },
+    /// Too little data to work from (valid depth, points, correspondences).
+    #[error("{what}: {reason}")]
+    TooLittleData { what: String, reason: String },
+    /// A scale that is not a positive finite number.
+    #[error("{what}: scale {scale}")]
+    BadScale { what: String, scale: f64 },
+    #[error("unknown node id {node} (graph has {nodes} nodes)")]
+    UnknownNode { node: u32, nodes: u32 },
+    #[error("between factor from node {node} to itself")]
+    SelfLoop { node: u32 },
+    #[error("node {node} is not connected to the anchored node 0 by between factors")]
+    NotConnected { node: u32 },
+    #[error("pose graph is full (u32::MAX nodes)")]
+    GraphFull,
+    #[error("batch {batch}: its first frame was not in the previous batch")]
+    BatchOrder { batch: u64 },
+    /// The solver failed (a singular system, a non-finite cost).
+    #[error("solver failed: {reason}")]
+    Solver { reason: String },
+}
+
+/// What the flight link refused, by kind.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LinkError {
+    /// A QGroundControl `.plan` file that cannot be used.
+    #[error("{path}: {reason}")]
+    Plan { path: PathBuf, reason: String },
+    /// The waypoint graph cannot be built from the plan and the rules.
+    #[error("{0}")]
+    WaypointGraph(String),
+    /// The geofence guard refused a target.
+    #[error("{label} at {altitude_m:.1} m altitude is refused by the guard ({reason})")]
+    Refused {
+        label: String,
+        altitude_m: f64,
+        reason: String,
+    },
+    /// The configuration asks for something the link cannot do.
+    #[error("{0}")]
+    Config(String),
+    /// A mission upload that cannot start.
+    #[error("{0}")]
+    Upload(String),
+    /// A hop held back (link lost, failsafe in flight).
+    #[error("hop held: {0}")]
+    HopHeld(String),
+}
+
+/// What is wrong with a replayed sequence, by kind.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReplayError {
+    /// A table row that cannot be used, by file and line.
+    #[error("{path}: line {line}: {reason}")]
+    Row {
+        path: PathBuf,
+        line: usize,
+        reason: String,
+    },
+    /// A file that cannot be read, written or decoded.
+    #[error("{path}: {reason}")]
+    File { path: PathBuf, reason: String },
+    /// A frame whose pixels do not fit its size.
+    #[error("{label}: {reason}")]
+    Frame { label: String, reason: String },
 }
 
 /// One problem found in a config file: where, and what was expected.

@@ -18,4 +18,4 @@ pub mod perception;
 pub mod planning;
 pub mod record;
 
-pub use error::{ConfigError, ConfigProblem, Error};
+pub use error::{ConfigError, ConfigProblem, Error, GeometryError, LinkError, ReplayError};

@@ -2,7 +2,7 @@
 //! last `overlap` frames of the previous batch followed by `new` fresh ones. The overlap
 //! frames tie consecutive submaps together (relative pose and relative scale).
 
-use crate::Error;
+use crate::{Error, GeometryError};
 
 /// One batch ready for the network.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,9 +29,14 @@ impl<T: Clone> Batcher<T> {
     /// `overlap` must be at least 1 (it is what links submaps) and less than `first`.
     pub fn new(first: usize, new: usize, overlap: usize) -> Result<Self, Error> {
         if overlap == 0 || new == 0 || overlap >= first {
-            return Err(Error::Geometry(format!(
-                "batching needs 1 <= overlap < first and new >= 1, got first {first}, new {new}, overlap {overlap}"
-            )));
+            return Err(GeometryError::Parameter {
+                name: "batching".to_owned(),
+                reason: format!(
+                    "needs 1 <= overlap < first and new >= 1, got first {first}, new {new}, \
+                     overlap {overlap}"
+                ),
+            }
+            .into());
         }
         Ok(Self {
             first,

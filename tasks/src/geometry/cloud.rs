@@ -7,7 +7,7 @@ use std::num::NonZero;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Isometry3, Matrix3, Point3, SymmetricEigen, Vector3};
 
-use crate::Error;
+use crate::{Error, GeometryError};
 
 /// Coloured points in one frame, with normals once estimated.
 #[derive(Debug, Clone, Default)]
@@ -47,14 +47,14 @@ impl PointCloud {
     /// public, so registration re-checks them and names the cloud by `role`.
     pub fn validate(&self, role: &str) -> Result<(), Error> {
         if self.colors.len() != self.points.len() {
-            return Err(geometry(format!(
+            return Err(parameter(format!(
                 "{role} cloud has {} points but {} colours",
                 self.points.len(),
                 self.colors.len()
             )));
         }
         if !self.normals.is_empty() && self.normals.len() != self.points.len() {
-            return Err(geometry(format!(
+            return Err(parameter(format!(
                 "{role} cloud has {} points but {} normals",
                 self.points.len(),
                 self.normals.len()
@@ -65,21 +65,21 @@ impl PointCloud {
             .iter()
             .position(|p| !p.coords.iter().all(|v| v.is_finite()))
         {
-            return Err(geometry(format!("{role} point {i} is not finite")));
+            return Err(non_finite(format!("{role} point {i}")));
         }
         if let Some(i) = self
             .colors
             .iter()
             .position(|c| !c.iter().all(|v| v.is_finite()))
         {
-            return Err(geometry(format!("{role} colour {i} is not finite")));
+            return Err(non_finite(format!("{role} colour {i}")));
         }
         if let Some(i) = self
             .normals
             .iter()
             .position(|n| !n.iter().all(|v| v.is_finite()))
         {
-            return Err(geometry(format!("{role} normal {i} is not finite")));
+            return Err(non_finite(format!("{role} normal {i}")));
         }
         Ok(())
     }
@@ -106,7 +106,7 @@ impl PointCloud {
     /// because averaged normals are not PCA normals and must be re-estimated.
     pub fn voxel_downsample(&self, voxel_m: f64) -> Result<PointCloud, Error> {
         if !(voxel_m.is_finite() && voxel_m > 0.0) {
-            return Err(geometry(format!(
+            return Err(parameter(format!(
                 "voxel size must be positive and finite, got {voxel_m} m"
             )));
         }
@@ -155,7 +155,7 @@ impl PointCloud {
         check_search(index, self.len(), radius_m, max_nn)?;
         let towards = towards
             .try_normalize(1e-12)
-            .ok_or_else(|| geometry("normal orientation vector is zero or not finite".into()))?;
+            .ok_or_else(|| too_little("normal orientation vector is zero or not finite".into()))?;
         let mut fallbacks = 0;
         let mut normals = Vec::with_capacity(self.len());
         for p in &self.points {
@@ -193,7 +193,7 @@ impl PointCloud {
     ) -> Result<Vec<Vector3<f64>>, Error> {
         check_search(index, self.len(), radius_m, max_nn)?;
         if self.normals.len() != self.len() {
-            return Err(geometry(format!(
+            return Err(parameter(format!(
                 "colour gradients need normals: cloud has {} points but {} normals",
                 self.len(),
                 self.normals.len()
@@ -250,7 +250,7 @@ impl CloudIndex {
     /// would be meaningless.
     pub fn build(points: &[Point3<f64>]) -> Result<Self, Error> {
         if points.is_empty() {
-            return Err(geometry("cannot index an empty cloud".into()));
+            return Err(too_little("cannot index an empty cloud".into()));
         }
         let coords: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
         Ok(Self {
@@ -298,18 +298,18 @@ impl CloudIndex {
 
 fn check_search(index: &CloudIndex, len: usize, radius_m: f64, max_nn: usize) -> Result<(), Error> {
     if index.len() != len {
-        return Err(geometry(format!(
+        return Err(parameter(format!(
             "kd-tree indexes {} points but the cloud has {len}",
             index.len()
         )));
     }
     if !(radius_m.is_finite() && radius_m > 0.0) {
-        return Err(geometry(format!(
+        return Err(parameter(format!(
             "search radius must be positive and finite, got {radius_m} m"
         )));
     }
     if max_nn < 3 {
-        return Err(geometry(format!(
+        return Err(parameter(format!(
             "at least 3 neighbours are needed to fit a plane, max_nn is {max_nn}"
         )));
     }
@@ -336,6 +336,26 @@ fn plane_normal(points: &[Point3<f64>], neighbours: &[(usize, f64)]) -> Option<V
     eigen.eigenvectors.column(smallest).try_normalize(1e-12)
 }
 
-fn geometry(reason: String) -> Error {
-    Error::Geometry(reason)
+fn parameter(reason: String) -> Error {
+    GeometryError::Parameter {
+        name: "point cloud".to_owned(),
+        reason,
+    }
+    .into()
+}
+
+fn too_little(reason: String) -> Error {
+    GeometryError::TooLittleData {
+        what: "point cloud".to_owned(),
+        reason,
+    }
+    .into()
+}
+
+fn non_finite(what: String) -> Error {
+    GeometryError::NonFinite {
+        what,
+        value: "NaN or infinite".to_owned(),
+    }
+    .into()
 }

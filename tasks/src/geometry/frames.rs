@@ -4,8 +4,8 @@ use std::sync::Arc;
 
 use nalgebra::{Isometry3, Matrix4, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use crate::Error;
 use crate::perception::{FrameReconstruction, PinholeIntrinsics};
+use crate::{Error, GeometryError};
 
 /// A gated camera frame with the GPS fix taken with it.
 #[derive(Debug, Clone)]
@@ -60,7 +60,7 @@ impl MetricFrame {
 pub fn isometry_of(rec: &FrameReconstruction, what: &str) -> Result<Isometry3<f64>, Error> {
     let m = Matrix4::from_fn(|r, c| f64::from(rec.first_from_camera[r][c]));
     if m.iter().any(|v| !v.is_finite()) {
-        return Err(Error::Geometry(format!("{what}: pose is not finite")));
+        return Err(model_output(what, "pose is not finite".to_owned()));
     }
     let r = m.fixed_view::<3, 3>(0, 0).into_owned();
     if (r.transpose() * r - nalgebra::Matrix3::identity())
@@ -68,9 +68,10 @@ pub fn isometry_of(rec: &FrameReconstruction, what: &str) -> Result<Isometry3<f6
         .max()
         > 1e-2
     {
-        return Err(Error::Geometry(format!(
-            "{what}: pose rotation is not orthonormal"
-        )));
+        return Err(model_output(
+            what,
+            "pose rotation is not orthonormal".to_owned(),
+        ));
     }
     let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let t = m.fixed_view::<3, 1>(0, 3).into_owned();
@@ -81,22 +82,34 @@ pub fn isometry_of(rec: &FrameReconstruction, what: &str) -> Result<Isometry3<f6
 pub fn check_reconstruction(rec: &FrameReconstruction, what: &str) -> Result<(), Error> {
     let n = rec.width as usize * rec.height as usize;
     if n == 0 || rec.depth.len() != n || rec.confidence.len() != n {
-        return Err(Error::Geometry(format!(
-            "{what}: {}x{} frame with {} depths and {} confidences",
-            rec.width,
-            rec.height,
-            rec.depth.len(),
-            rec.confidence.len()
-        )));
+        return Err(model_output(
+            what,
+            format!(
+                "{}x{} frame with {} depths and {} confidences",
+                rec.width,
+                rec.height,
+                rec.depth.len(),
+                rec.confidence.len()
+            ),
+        ));
     }
     let k = rec.intrinsics;
     if !(k.fx.is_finite() && k.fy.is_finite() && k.fx > 0.0 && k.fy > 0.0) {
-        return Err(Error::Geometry(format!(
-            "{what}: focal lengths {} {}",
-            k.fx, k.fy
-        )));
+        return Err(model_output(
+            what,
+            format!("focal lengths {} {}", k.fx, k.fy),
+        ));
     }
     Ok(())
+}
+
+/// A network output that cannot be a reconstruction of its input.
+pub(super) fn model_output(what: &str, reason: String) -> Error {
+    GeometryError::ModelOutput {
+        what: what.to_owned(),
+        reason,
+    }
+    .into()
 }
 
 /// Confidence below which the lowest `percentile` % of a frame's valid pixels fall.

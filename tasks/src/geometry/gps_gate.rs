@@ -9,7 +9,7 @@
 use nalgebra::{Matrix3, Vector3};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
-use crate::Error;
+use crate::{Error, GeometryError};
 
 type Result<T> = std::result::Result<T, Error>;
 
@@ -147,32 +147,35 @@ pub fn mahalanobis_sq(
     fix: &GpsFix,
 ) -> Result<f64> {
     if !estimated_position.iter().all(|v| v.is_finite()) {
-        return Err(Error::Geometry(format!(
-            "GPS gate: non-finite estimated position {estimated_position:?}"
-        )));
+        return Err(non_finite(
+            "GPS gate: estimated position",
+            format!("{estimated_position:?}"),
+        ));
     }
     if !fix.position_in_world.iter().all(|v| v.is_finite()) {
-        return Err(Error::Geometry(format!(
-            "GPS gate: non-finite fix {:?}",
-            fix.position_in_world
-        )));
+        return Err(non_finite(
+            "GPS gate: fix",
+            format!("{:?}", fix.position_in_world),
+        ));
     }
     if !fix.sigma_m.iter().all(|s| s.is_finite() && *s > 0.0) {
-        return Err(Error::Geometry(format!(
-            "GPS gate: sigma must be > 0 and finite, got {:?}",
-            fix.sigma_m.as_slice()
-        )));
+        return Err(GeometryError::Parameter {
+            name: "GPS gate: fix sigma".to_owned(),
+            reason: format!("must be > 0 and finite, got {:?}", fix.sigma_m.as_slice()),
+        }
+        .into());
     }
     if !estimate_cov.iter().all(|v| v.is_finite()) {
-        return Err(Error::Geometry(
-            "GPS gate: non-finite estimate covariance".into(),
+        return Err(non_finite(
+            "GPS gate: estimate covariance",
+            format!("{estimate_cov:?}"),
         ));
     }
     let innovation = fix.position_in_world - estimated_position;
     let s = estimate_cov + Matrix3::from_diagonal(&fix.sigma_m.component_mul(&fix.sigma_m));
     let s = 0.5 * (s + s.transpose());
-    let chol = s.cholesky().ok_or_else(|| {
-        Error::Geometry("GPS gate: innovation covariance is not positive definite".into())
+    let chol = s.cholesky().ok_or_else(|| GeometryError::Solver {
+        reason: "GPS gate: innovation covariance is not positive definite".to_owned(),
     })?;
     Ok(innovation.dot(&chol.solve(&innovation)))
 }
@@ -180,13 +183,24 @@ pub fn mahalanobis_sq(
 /// Quantile of the chi-square distribution with 3 degrees of freedom.
 pub fn chi_square_3dof_quantile(probability: f64) -> Result<f64> {
     if !(probability > 0.0 && probability < 1.0) {
-        return Err(Error::Geometry(format!(
-            "GPS gate: probability must be in (0, 1), got {probability}"
-        )));
+        return Err(GeometryError::Parameter {
+            name: "GPS gate: probability".to_owned(),
+            reason: format!("must be in (0, 1), got {probability}"),
+        }
+        .into());
     }
-    let dist =
-        ChiSquared::new(3.0).map_err(|e| Error::Geometry(format!("GPS gate: chi-square: {e}")))?;
+    let dist = ChiSquared::new(3.0).map_err(|e| GeometryError::Solver {
+        reason: format!("GPS gate: chi-square: {e}"),
+    })?;
     Ok(dist.inverse_cdf(probability))
+}
+
+fn non_finite(what: &str, value: String) -> Error {
+    GeometryError::NonFinite {
+        what: what.to_owned(),
+        value,
+    }
+    .into()
 }
 
 #[cfg(test)]
@@ -261,7 +275,11 @@ mod tests {
                 ..GpsGateParams::default()
             })
             .unwrap_err();
-            assert!(err.to_string().contains("probability"), "{err}");
+            assert!(
+                matches!(&err, Error::Geometry(GeometryError::Parameter { name, .. })
+                    if name == "GPS gate: probability"),
+                "{err}"
+            );
         }
         let mut gate = GpsGate::new(GpsGateParams::default()).unwrap();
         let fix = GpsFix {
@@ -271,7 +289,11 @@ mod tests {
         let err = gate
             .check(&Vector3::zeros(), &Matrix3::identity(), Some(&fix))
             .unwrap_err();
-        assert!(err.to_string().contains("sigma must be > 0"), "{err}");
+        assert!(
+            matches!(&err, Error::Geometry(GeometryError::Parameter { name, .. })
+                if name == "GPS gate: fix sigma"),
+            "{err}"
+        );
         let fix = GpsFix {
             sigma_m: Vector3::repeat(3.0),
             ..fix
@@ -283,7 +305,11 @@ mod tests {
                 Some(&fix),
             )
             .unwrap_err();
-        assert!(err.to_string().contains("positive definite"), "{err}");
+        assert!(
+            matches!(&err, Error::Geometry(GeometryError::Solver { reason })
+                if reason.contains("positive definite")),
+            "{err}"
+        );
         assert_eq!(gate.counts(), GpsCounts::default());
     }
 }

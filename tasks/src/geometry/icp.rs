@@ -10,7 +10,7 @@
 use nalgebra::{Isometry3, Matrix6, Point3, SymmetricEigen, Vector3, Vector6};
 
 use super::cloud::{CloudIndex, PointCloud};
-use crate::Error;
+use crate::{Error, GeometryError};
 
 #[path = "icp_gate.rs"]
 mod gate;
@@ -153,7 +153,7 @@ pub fn colored_icp(
     }
     // Invariant: check_params refused an empty stage list.
     let Some((level, converged, evaluation)) = last else {
-        return Err(geometry("no ICP stages given".into()));
+        return Err(parameter("no ICP stages given".into()));
     };
     let initial = level.evaluate(target_from_source_init);
     let (information, geometric_information) =
@@ -271,7 +271,7 @@ impl Level {
         let mut iterations = 0;
         while iterations < stage.max_iterations {
             if matches.len() < 6 {
-                return Err(geometry(format!(
+                return Err(too_little(format!(
                     "only {} correspondences within {} m at stage {stage_no} iteration {iterations}, \
                      at least 6 are needed",
                     matches.len(),
@@ -459,7 +459,7 @@ fn downsample(
 ) -> Result<PointCloud, Error> {
     let reduced = cloud.voxel_downsample(voxel_m)?;
     if reduced.len() < min_points {
-        return Err(geometry(format!(
+        return Err(too_little(format!(
             "{role} cloud has {} points after {voxel_m} m voxel downsampling, at least {min_points} are needed",
             reduced.len()
         )));
@@ -469,7 +469,7 @@ fn downsample(
 
 fn check_input(cloud: &PointCloud, role: &str) -> Result<(), Error> {
     if cloud.is_empty() {
-        return Err(geometry(format!("{role} cloud is empty")));
+        return Err(too_little(format!("{role} cloud is empty")));
     }
     cloud.validate(role)
 }
@@ -478,7 +478,7 @@ fn check_distance(max_correspondence_m: f64) -> Result<(), Error> {
     if max_correspondence_m.is_finite() && max_correspondence_m > 0.0 {
         Ok(())
     } else {
-        Err(geometry(format!(
+        Err(parameter(format!(
             "max correspondence distance must be positive and finite, got {max_correspondence_m} m"
         )))
     }
@@ -486,24 +486,24 @@ fn check_distance(max_correspondence_m: f64) -> Result<(), Error> {
 
 fn check_params(params: &ColoredIcpParams) -> Result<(), Error> {
     if !(0.0..=1.0).contains(&params.lambda_geometric) {
-        return Err(geometry(format!(
+        return Err(parameter(format!(
             "lambda_geometric must be in [0, 1], got {}",
             params.lambda_geometric
         )));
     }
     if params.stages.is_empty() {
-        return Err(geometry("no ICP stages given".into()));
+        return Err(parameter("no ICP stages given".into()));
     }
     for (i, stage) in params.stages.iter().enumerate() {
         let m = stage.max_correspondence_m;
         if !(m.is_finite() && m > 0.0) {
-            return Err(geometry(format!(
+            return Err(parameter(format!(
                 "stage {i}: max correspondence distance must be positive and finite, got {m} m"
             )));
         }
     }
     if !(params.normal_radius_factor.is_finite() && params.normal_radius_factor > 0.0) {
-        return Err(geometry(format!(
+        return Err(parameter(format!(
             "normal_radius_factor must be positive and finite, got {}",
             params.normal_radius_factor
         )));
@@ -511,6 +511,18 @@ fn check_params(params: &ColoredIcpParams) -> Result<(), Error> {
     Ok(())
 }
 
-fn geometry(reason: String) -> Error {
-    Error::Geometry(reason)
+fn parameter(reason: String) -> Error {
+    GeometryError::Parameter {
+        name: "colored ICP".to_owned(),
+        reason,
+    }
+    .into()
+}
+
+fn too_little(reason: String) -> Error {
+    GeometryError::TooLittleData {
+        what: "colored ICP".to_owned(),
+        reason,
+    }
+    .into()
 }

@@ -195,11 +195,25 @@ fn terrain_is_not_flagged_degenerate() {
     assert!(result.geometric_information_ratio() > IcpGate::default().min_information_ratio);
 }
 
-fn reason(result: Result<IcpResult, crate::Error>) -> String {
+fn reason(result: Result<IcpResult, crate::Error>) -> GeometryError {
     match result {
         Ok(_) => panic!("expected an error"),
         Err(crate::Error::Geometry(reason)) => reason,
         Err(other) => panic!("expected a geometry error, got {other}"),
+    }
+}
+
+fn too_little(what: &str, reason: &str) -> GeometryError {
+    GeometryError::TooLittleData {
+        what: what.to_owned(),
+        reason: reason.to_owned(),
+    }
+}
+
+fn non_finite(what: &str) -> GeometryError {
+    GeometryError::NonFinite {
+        what: what.to_owned(),
+        value: "NaN or infinite".to_owned(),
     }
 }
 
@@ -212,11 +226,11 @@ fn bad_inputs_are_errors_with_reasons() {
     let empty = PointCloud::default();
     assert_eq!(
         reason(colored_icp(&empty, &target, &id, &params)),
-        "source cloud is empty"
+        too_little("colored ICP", "source cloud is empty")
     );
     assert_eq!(
         reason(colored_icp(&target, &empty, &id, &params)),
-        "target cloud is empty"
+        too_little("colored ICP", "target cloud is empty")
     );
 
     let few = PointCloud::new(
@@ -227,39 +241,58 @@ fn bad_inputs_are_errors_with_reasons() {
     let why = reason(colored_icp(&target, &few, &id, &halo_single_stage()));
     assert_eq!(
         why,
-        "target cloud has 7 points after 0.2 m voxel downsampling, at least 20 are needed"
+        too_little(
+            "colored ICP",
+            "target cloud has 7 points after 0.2 m voxel downsampling, at least 20 are needed"
+        )
     );
 
     let mut nan = target.clone();
     nan.points[12].y = f64::NAN;
     assert_eq!(
         reason(colored_icp(&nan, &target, &id, &params)),
-        "source point 12 is not finite"
+        non_finite("source point 12")
     );
     let Err(crate::Error::Geometry(why)) = PointCloud::new(nan.points.clone(), nan.colors.clone())
     else {
         panic!("NaN accepted by PointCloud::new");
     };
-    assert_eq!(why, "cloud point 12 is not finite");
+    assert_eq!(why, non_finite("cloud point 12"));
 
     let mut short = target.clone();
     short.colors.pop();
-    assert!(reason(colored_icp(&target, &short, &id, &params)).contains("colours"));
+    let why = reason(colored_icp(&target, &short, &id, &params));
+    assert!(
+        matches!(&why, GeometryError::Parameter { reason, .. } if reason.contains("colours")),
+        "{why}"
+    );
 
     let no_stages = ColoredIcpParams {
         stages: vec![],
         ..params.clone()
     };
-    assert!(reason(colored_icp(&target, &target, &id, &no_stages)).contains("stages"));
+    let why = reason(colored_icp(&target, &target, &id, &no_stages));
+    assert!(
+        matches!(&why, GeometryError::Parameter { reason, .. } if reason.contains("stages")),
+        "{why}"
+    );
     let bad_lambda = ColoredIcpParams {
         lambda_geometric: 1.5,
         ..params.clone()
     };
-    assert!(reason(colored_icp(&target, &target, &id, &bad_lambda)).contains("lambda"));
+    let why = reason(colored_icp(&target, &target, &id, &bad_lambda));
+    assert!(
+        matches!(&why, GeometryError::Parameter { reason, .. } if reason.contains("lambda")),
+        "{why}"
+    );
 
     // No overlap at all: a clear error instead of a silent identity.
     let far = target.transformed(&pose([100.0, 0.0, 0.0], 0.0, 0.0, 0.0));
-    assert!(reason(colored_icp(&far, &target, &id, &params)).contains("correspondences"));
+    let why = reason(colored_icp(&far, &target, &id, &params));
+    assert!(
+        matches!(&why, GeometryError::TooLittleData { reason, .. } if reason.contains("correspondences")),
+        "{why}"
+    );
     assert!(evaluate(&empty, &target, &id, 0.2).is_err());
     assert!(evaluate(&target, &target, &id, f64::NAN).is_err());
 }

@@ -22,11 +22,11 @@ use super::frames::{GeometryFrame, check_reconstruction, isometry_of};
 use super::pose_graph::{BetweenKind, NodeId, PoseGraph};
 use super::report::GeometryReport;
 use super::scale::median_depth;
-use crate::Error;
 use crate::config::LoopClosureConfig;
 use crate::perception::{
     BatchImage, DepthPoseModel, FrameReconstruction, RgbImage, descriptor_distance,
 };
+use crate::{Error, GeometryError};
 
 /// What a submap leaves for later loop closures.
 #[derive(Debug, Clone)]
@@ -240,12 +240,15 @@ fn measure(
         .collect();
     model.reconstruct(&images, recs)?;
     if recs.len() != images.len() {
-        return Err(Error::Geometry(format!(
-            "loop batch of submap {}: the model returned {} frames for {} images",
-            current.submap,
-            recs.len(),
-            images.len()
-        )));
+        return Err(GeometryError::ModelOutput {
+            what: format!("loop batch of submap {}", current.submap),
+            reason: format!(
+                "the model returned {} frames for {} images",
+                recs.len(),
+                images.len()
+            ),
+        }
+        .into());
     }
     let what = |old: &Keyframe| {
         format!(
@@ -261,11 +264,14 @@ fn measure(
             let what = what(old);
             check_reconstruction(rec, &what)?;
             let current_from_old = isometry_of(rec, &what)?;
-            let median = median_depth(&rec.depth, 7)
-                .ok_or_else(|| Error::Geometry(format!("{what}: too little valid depth")))?;
+            let median =
+                median_depth(&rec.depth, 7).ok_or_else(|| GeometryError::TooLittleData {
+                    what: what.clone(),
+                    reason: "too little valid depth".to_owned(),
+                })?;
             let scale = old.median_depth_m / median;
             if !(scale.is_finite() && scale > 0.0) {
-                return Err(Error::Geometry(format!("{what}: scale {scale}")));
+                return Err(GeometryError::BadScale { what, scale }.into());
             }
             let metric = Isometry3::from_parts(
                 Translation3::from(current_from_old.translation.vector * scale),

@@ -40,7 +40,10 @@ impl DepthPoseModel for Truthful {
         out: &mut Vec<FrameReconstruction>,
     ) -> Result<(), Error> {
         if self.fail {
-            return Err(Error::Geometry("the network fell over".into()));
+            return Err(Error::Inference {
+                model: "truthful".to_owned(),
+                reason: "the network fell over".to_owned(),
+            });
         }
         let first = self.poses[&images[0].stamp_ns];
         out.clear();

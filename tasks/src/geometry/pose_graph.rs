@@ -28,9 +28,9 @@ use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use super::factrs_glue::{FactorSpec, X, build_graph, build_values, isometry_from_se3};
 use super::gps_gate::{GpsDecision, GpsFix, GpsGate};
+use super::pose_graph_params::check_sigmas;
 pub use super::pose_graph_params::{PoseGraphParams, Sigmas6};
-use super::pose_graph_params::{check_sigmas, geo};
-use crate::Error;
+use crate::{Error, GeometryError};
 
 type Result<T> = std::result::Result<T, Error>;
 
@@ -156,14 +156,10 @@ impl PoseGraph {
     /// node also gets the anchor prior at this pose, which fixes the gauge until a GPS prior
     /// is added.
     pub fn add_node(&mut self, world_from_submap_initial: Isometry3<f64>) -> Result<NodeId> {
-        check_isometry(&world_from_submap_initial).map_err(|why| {
-            geo(format!(
-                "non-finite initial pose for node {}: {why}",
-                self.nodes
-            ))
-        })?;
+        check_isometry(&world_from_submap_initial)
+            .map_err(|value| non_finite(format!("initial pose for node {}", self.nodes), value))?;
         if self.nodes == u32::MAX {
-            return Err(geo("pose graph is full (u32::MAX nodes)".into()));
+            return Err(GeometryError::GraphFull.into());
         }
         let id = self.nodes;
         if id == 0 {
@@ -205,13 +201,10 @@ impl PoseGraph {
         self.check_node(a)?;
         self.check_node(b)?;
         if a == b {
-            return Err(geo(format!("between factor from node {a} to itself")));
+            return Err(GeometryError::SelfLoop { node: a.0 }.into());
         }
-        check_isometry(&a_from_b).map_err(|why| {
-            geo(format!(
-                "non-finite measurement on factor between {a} and {b}: {why}"
-            ))
-        })?;
+        check_isometry(&a_from_b)
+            .map_err(|value| non_finite(format!("measurement between {a} and {b}"), value))?;
         check_sigmas(&format!("sigma of factor between {a} and {b}"), &sigmas)?;
         self.factors.push(FactorSpec::Between {
             a: a.0,
@@ -248,9 +241,10 @@ impl PoseGraph {
     ) -> Result<()> {
         self.check_node(node)?;
         if !position_in_world.iter().all(|v| v.is_finite()) {
-            return Err(geo(format!(
-                "non-finite GPS position on node {node}: {position_in_world:?}"
-            )));
+            return Err(non_finite(
+                format!("GPS position on node {node}"),
+                format!("{position_in_world:?}"),
+            ));
         }
         check_sigmas(&format!("GPS sigma on node {node}"), sigma_m.as_slice())?;
         self.factors.push(FactorSpec::Gps {
@@ -287,7 +281,13 @@ impl PoseGraph {
         self.world_from_submap
             .get(node.0 as usize)
             .copied()
-            .ok_or_else(|| geo(format!("no estimate stored for node {node}")))
+            .ok_or_else(|| {
+                GeometryError::UnknownNode {
+                    node: node.0,
+                    nodes: self.nodes,
+                }
+                .into()
+            })
     }
 
     /// Runs LM over the whole graph starting from the current estimates and
@@ -313,10 +313,7 @@ impl PoseGraph {
         let start = build_values(&self.world_from_submap);
         report.initial_cost = graph.error(&start);
         if !report.initial_cost.is_finite() {
-            return Err(geo(format!(
-                "solver failed: initial cost is {}",
-                report.initial_cost
-            )));
+            return Err(solver(format!("initial cost is {}", report.initial_cost)));
         }
 
         let lm_params = LevenParams {
@@ -345,7 +342,7 @@ impl PoseGraph {
                 None => (start, Termination::Stalled),
             },
             Ok(Err(OptError::InvalidSystem)) => {
-                return Err(geo("solver failed: invalid linear system".into()));
+                return Err(solver("invalid linear system".into()));
             }
             Err(panic) => {
                 let why = panic
@@ -353,12 +350,12 @@ impl PoseGraph {
                     .map(|s| s.to_string())
                     .or_else(|| panic.downcast_ref::<String>().cloned())
                     .unwrap_or_else(|| "unknown panic".into());
-                return Err(geo(format!("solver failed: {why}")));
+                return Err(solver(why));
             }
         };
         let final_cost = lm.graph().error(&values);
         if !final_cost.is_finite() {
-            return Err(geo(format!("solver failed: final cost is {final_cost}")));
+            return Err(solver(format!("final cost is {final_cost}")));
         }
         let estimates = (0..self.nodes)
             .map(|i| {
@@ -366,7 +363,7 @@ impl PoseGraph {
                     .get(X(i))
                     .map(isometry_from_se3)
                     .filter(|pose| check_isometry(pose).is_ok())
-                    .ok_or_else(|| geo(format!("solver failed: no finite estimate for node {i}")))
+                    .ok_or_else(|| solver(format!("no finite estimate for node {i}")))
             })
             .collect::<Result<Vec<_>>>()?;
         self.world_from_submap = estimates;
@@ -384,10 +381,11 @@ impl PoseGraph {
         if node.0 < self.nodes {
             Ok(())
         } else {
-            Err(geo(format!(
-                "unknown node id {node} (graph has {} nodes)",
-                self.nodes
-            )))
+            Err(GeometryError::UnknownNode {
+                node: node.0,
+                nodes: self.nodes,
+            }
+            .into())
         }
     }
 
@@ -406,9 +404,7 @@ impl PoseGraph {
             parent[ra.max(rb) as usize] = ra.min(rb);
         }
         match (1..self.nodes).find(|&i| root(&mut parent, i) != root(&mut parent, 0)) {
-            Some(i) => Err(geo(format!(
-                "node {i} is not connected to the anchored node 0 by between factors"
-            ))),
+            Some(node) => Err(GeometryError::NotConnected { node }.into()),
             None => Ok(()),
         }
     }
@@ -437,4 +433,12 @@ fn check_isometry(iso: &Isometry3<f64>) -> std::result::Result<(), String> {
         return Err(format!("rotation {:?}", q.coords));
     }
     Ok(())
+}
+
+fn non_finite(what: String, value: String) -> Error {
+    GeometryError::NonFinite { what, value }.into()
+}
+
+fn solver(reason: String) -> Error {
+    GeometryError::Solver { reason }.into()
 }

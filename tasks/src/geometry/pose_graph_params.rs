@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use crate::Error;
+use crate::{Error, GeometryError};
 
 type Result<T> = std::result::Result<T, Error>;
 
@@ -64,20 +64,20 @@ impl PoseGraphParams {
         check_sigmas("gps_sigma_m", self.gps_sigma_m.as_slice())?;
         // Infinite k is allowed: it turns Huber into plain least squares.
         if self.gps_huber_k.is_nan() || self.gps_huber_k <= 0.0 {
-            return Err(geo(format!(
-                "gps_huber_k must be > 0, got {}",
-                self.gps_huber_k
-            )));
+            return Err(parameter(
+                "gps_huber_k",
+                format!("must be > 0, got {}", self.gps_huber_k),
+            ));
         }
         if self.max_iterations == 0 {
-            return Err(geo("max_iterations must be > 0".into()));
+            return Err(parameter("max_iterations", "must be > 0".into()));
         }
         for (name, v) in [
             ("relative_tolerance", self.relative_tolerance),
             ("absolute_tolerance", self.absolute_tolerance),
         ] {
             if !v.is_finite() || v < 0.0 {
-                return Err(geo(format!("{name} must be finite and >= 0, got {v}")));
+                return Err(parameter(name, format!("must be finite and >= 0, got {v}")));
             }
         }
         Ok(())
@@ -88,9 +88,10 @@ pub(super) fn check_sigma(what: &str, sigma: f64) -> Result<()> {
     if sigma.is_finite() && sigma > 0.0 {
         Ok(())
     } else {
-        Err(geo(format!(
-            "{what}: sigma must be > 0 and finite, got {sigma}"
-        )))
+        Err(parameter(
+            what,
+            format!("sigma must be > 0 and finite, got {sigma}"),
+        ))
     }
 }
 
@@ -98,6 +99,10 @@ pub(super) fn check_sigmas(what: &str, sigmas: &[f64]) -> Result<()> {
     sigmas.iter().try_for_each(|&s| check_sigma(what, s))
 }
 
-pub(super) fn geo(reason: String) -> Error {
-    Error::Geometry(reason)
+fn parameter(name: &str, reason: String) -> Error {
+    GeometryError::Parameter {
+        name: name.to_owned(),
+        reason,
+    }
+    .into()
 }

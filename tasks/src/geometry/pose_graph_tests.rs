@@ -8,6 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::*;
+use crate::GeometryError;
 
 #[test]
 fn pose_graph_is_send_and_clone() {
@@ -415,43 +416,58 @@ fn two_node_graph_with(params: PoseGraphParams) -> PoseGraph {
 fn bad_input_is_rejected_with_reason() {
     let mut graph = two_node_graph();
     let ok = Isometry3::identity();
-    let err = |r: Result<(), crate::Error>| r.unwrap_err().to_string();
+    let err = |r: Result<(), crate::Error>| match r {
+        Err(crate::Error::Geometry(e)) => e,
+        other => panic!("expected a geometry error, got {other:?}"),
+    };
+    let unknown = |node| GeometryError::UnknownNode { node, nodes: 2 };
 
     let e = err(graph.add_between(NodeId(0), NodeId(7), ok, BetweenKind::LoopClosure));
-    assert!(e.contains("unknown node id 7"), "{e}");
+    assert_eq!(e, unknown(7));
     let e = err(graph.add_gps_prior(NodeId(7), Vector3::zeros()));
-    assert!(e.contains("unknown node id 7"), "{e}");
-    let e = graph.world_from_submap(NodeId(2)).unwrap_err().to_string();
-    assert!(e.contains("unknown node id 2"), "{e}");
+    assert_eq!(e, unknown(7));
+    let e = err(graph.world_from_submap(NodeId(2)).map(|_| ()));
+    assert_eq!(e, unknown(2));
     let e = err(graph.add_between(NodeId(1), NodeId(1), ok, BetweenKind::Icp));
-    assert!(e.contains("to itself"), "{e}");
+    assert_eq!(e, GeometryError::SelfLoop { node: 1 });
 
     let nan = Isometry3::translation(f64::NAN, 0.0, 0.0);
     let e = err(graph.add_between(NodeId(0), NodeId(1), nan, BetweenKind::Icp));
     assert!(
-        e.contains("non-finite measurement on factor between 0 and 1"),
+        matches!(&e, GeometryError::NonFinite { what, .. } if what == "measurement between 0 and 1"),
         "{e}"
     );
     let e = err(graph.add_gps_prior(NodeId(1), Vector3::new(0.0, f64::INFINITY, 0.0)));
-    assert!(e.contains("non-finite GPS position on node 1"), "{e}");
-    let e = graph.add_node(nan).unwrap_err().to_string();
-    assert!(e.contains("non-finite initial pose for node 2"), "{e}");
+    assert!(
+        matches!(&e, GeometryError::NonFinite { what, .. } if what == "GPS position on node 1"),
+        "{e}"
+    );
+    let e = err(graph.add_node(nan).map(|_| ()));
+    assert!(
+        matches!(&e, GeometryError::NonFinite { what, .. } if what == "initial pose for node 2"),
+        "{e}"
+    );
 
+    let bad_sigma = |e: &GeometryError| matches!(e, GeometryError::Parameter { reason, .. } if reason.starts_with("sigma must be > 0"));
     let e = err(graph.add_gps_prior_with_sigma(NodeId(1), Vector3::zeros(), 0.0));
-    assert!(e.contains("sigma must be > 0"), "{e}");
+    assert!(bad_sigma(&e), "{e}");
     let e = err(graph.add_between_with_sigmas(
         NodeId(0),
         NodeId(1),
         ok,
         [0.1, 0.1, -1.0, 0.1, 0.1, 0.1],
     ));
-    assert!(e.contains("sigma must be > 0"), "{e}");
+    assert!(bad_sigma(&e), "{e}");
     let bad = PoseGraphParams {
         gps_sigma_m: Vector3::new(3.0, 3.0, 0.0),
         ..PoseGraphParams::default()
     };
-    let e = PoseGraph::new(bad).unwrap_err().to_string();
-    assert!(e.contains("gps_sigma_m: sigma must be > 0"), "{e}");
+    let e = err(PoseGraph::new(bad).map(|_| ()));
+    assert!(
+        bad_sigma(&e)
+            && matches!(&e, GeometryError::Parameter { name, .. } if name == "gps_sigma_m"),
+        "{e}"
+    );
     let bad = PoseGraphParams {
         f3dr_sigma: [0.1, 0.1, 0.1, f64::NAN, 0.1, 0.1],
         ..PoseGraphParams::default()
@@ -468,8 +484,8 @@ fn bad_input_is_rejected_with_reason() {
     graph
         .add_gps_prior(c, Vector3::new(20.0, 0.0, 0.0))
         .unwrap();
-    let e = graph.optimize().unwrap_err().to_string();
-    assert!(e.contains("node 2 is not connected"), "{e}");
+    let e = err(graph.optimize().map(|_| ()));
+    assert_eq!(e, GeometryError::NotConnected { node: 2 });
 }
 
 #[test]

@@ -27,9 +27,9 @@ use super::loop_closure::{Keyframe, LoopCloser};
 use super::pose_graph::{BetweenKind, NodeId, PoseGraph, PoseGraphParams};
 use super::report::GeometryReport;
 use super::scale::{ScaleEstimator, median_depth, median_depth_ratio_over};
-use crate::Error;
 use crate::config::GeometryConfig;
 use crate::perception::{BatchImage, DepthPoseModel, FrameReconstruction, RgbImage};
+use crate::{Error, GeometryError};
 
 /// Points in the world and their RGB colours, index for index.
 pub type ColoredPoints = (Vec<Point3<f64>>, Vec<[u8; 3]>);
@@ -258,12 +258,15 @@ impl Reconstructor {
         let mut recs = std::mem::take(&mut self.recs);
         self.model.reconstruct(&images, &mut recs)?;
         if recs.len() != batch.frames.len() {
-            return Err(Error::Geometry(format!(
-                "batch {}: the model returned {} frames for {} images",
-                batch.index,
-                recs.len(),
-                batch.frames.len()
-            )));
+            return Err(GeometryError::ModelOutput {
+                what: format!("batch {}", batch.index),
+                reason: format!(
+                    "the model returned {} frames for {} images",
+                    recs.len(),
+                    batch.frames.len()
+                ),
+            }
+            .into());
         }
         let mut first_from_camera = Vec::with_capacity(recs.len());
         for (k, rec) in recs.iter_mut().enumerate() {
@@ -304,10 +307,11 @@ impl Reconstructor {
         self.chain = chain_from_first;
         if !(scale.is_finite() && scale > 0.0) {
             self.recs = recs;
-            return Err(Error::Geometry(format!(
-                "batch {}: scale {scale}",
-                batch.index
-            )));
+            return Err(GeometryError::BadScale {
+                what: format!("batch {}", batch.index),
+                scale,
+            }
+            .into());
         }
         self.report.count_scale(source, scale);
         let submap_from_camera: Vec<Isometry3<f64>> = first_from_camera
@@ -383,12 +387,9 @@ impl Reconstructor {
             return Ok(node);
         };
         // The previous batch placed this submap's first camera.
-        let prev_from_this = self.carried_pose(first.stamp_ns).ok_or_else(|| {
-            Error::Geometry(format!(
-                "batch {}: its first frame was not in the previous batch",
-                batch.index
-            ))
-        })?;
+        let prev_from_this = self
+            .carried_pose(first.stamp_ns)
+            .ok_or(GeometryError::BatchOrder { batch: batch.index })?;
         let world_from_prev = self.graph.world_from_submap(previous)?;
         let node = self.graph.add_node(world_from_prev * prev_from_this)?;
         self.graph

@@ -120,7 +120,8 @@ fn a_model_that_loses_a_frame_or_returns_a_nan_pose_is_an_error_naming_it() {
         .find_map(Result::err)
         .unwrap();
     assert!(
-        e.to_string().contains("returned 9 frames for 10 images"),
+        matches!(&e, Error::Geometry(GeometryError::ModelOutput { what, reason })
+            if what == "batch 0" && reason == "the model returned 9 frames for 10 images"),
         "{e}"
     );
     let mut r = Reconstructor::new(
@@ -136,8 +137,8 @@ fn a_model_that_loses_a_frame_or_returns_a_nan_pose_is_an_error_naming_it() {
         .find_map(Result::err)
         .unwrap();
     assert!(
-        e.to_string()
-            .contains("batch 0 frame 3: pose is not finite"),
+        matches!(&e, Error::Geometry(GeometryError::ModelOutput { what, reason })
+            if what == "batch 0 frame 3" && reason == "pose is not finite"),
         "{e}"
     );
 }

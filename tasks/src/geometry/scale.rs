@@ -20,7 +20,7 @@ use std::collections::VecDeque;
 
 use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 
-use crate::Error;
+use crate::{Error, GeometryError};
 
 /// How one batch's scale was found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -83,11 +83,15 @@ impl ScaleEstimator {
         nominal: f64,
     ) -> Result<(f64, ScaleSource), Error> {
         if centres.len() != gps.len() {
-            return Err(Error::Geometry(format!(
-                "scale: {} camera centres but {} GPS slots",
-                centres.len(),
-                gps.len()
-            )));
+            return Err(GeometryError::Parameter {
+                name: "scale".to_owned(),
+                reason: format!(
+                    "{} camera centres but {} GPS slots",
+                    centres.len(),
+                    gps.len()
+                ),
+            }
+            .into());
         }
         let overlap = overlap_ratio.filter(|r| r.is_finite() && *r > 0.0);
         let predicted = overlap.or(self.last);

@@ -16,8 +16,8 @@ use super::Admitted;
 use super::health::{HealthEvent, LinkHealth, LinkState};
 use super::upload::{MissionUpload, UploadSend, UploadStep};
 use super::wire::{Inbound, InboundCounts, InboundSigning, MavHeader, Outbound, Signer};
-use crate::Error;
 use crate::config::{CommandMode, FailsafeAction, LinkConfig};
+use crate::{Error, LinkError};
 
 /// The link's timing and identity, from `[link]`.
 #[derive(Debug, Clone)]
@@ -265,17 +265,19 @@ impl AutopilotLink {
     /// Uploads the waypoint graph's nodes as the mission (`mission` mode), once.
     pub fn upload_mission(&mut self, items: Vec<Admitted>, now_ns: u64) -> Result<(), Error> {
         if self.settings.mode != CommandMode::Mission {
-            return Err(Error::Link(
-                "mission upload asked for in `reposition` mode".into(),
-            ));
+            return Err(
+                LinkError::Upload("mission upload asked for in `reposition` mode".into()).into(),
+            );
         }
         if self.autopilot.is_none() {
-            return Err(Error::Link(
+            return Err(LinkError::Upload(
                 "no autopilot heartbeat yet: nothing to upload to".into(),
-            ));
+            )
+            .into());
         }
-        let count = u16::try_from(items.len())
-            .map_err(|_| Error::Link(format!("{} mission items exceed 65535", items.len())))?;
+        let count = u16::try_from(items.len()).map_err(|_| {
+            LinkError::Upload(format!("{} mission items exceed 65535", items.len()))
+        })?;
         let mut machine =
             MissionUpload::new(count, self.settings.retry_timeout_ns, self.settings.retries);
         let step = machine.start(now_ns);
@@ -289,10 +291,11 @@ impl AutopilotLink {
     pub fn go_to(&mut self, hop: Hop, now_ns: u64) -> Result<(), Error> {
         if !self.health.may_send_hops() {
             self.stats.hops_held += 1;
-            return Err(Error::Link(format!(
-                "hop held: link {:?}, no new hops until the autopilot's heartbeat is back",
+            return Err(LinkError::HopHeld(format!(
+                "link {:?}, no new hops until the autopilot's heartbeat is back",
                 self.health.state()
-            )));
+            ))
+            .into());
         }
         if matches!(
             self.pending,
@@ -302,9 +305,7 @@ impl AutopilotLink {
             })
         ) {
             self.stats.hops_held += 1;
-            return Err(Error::Link(
-                "hop held: the failsafe command is in flight".into(),
-            ));
+            return Err(LinkError::HopHeld("the failsafe command is in flight".into()).into());
         }
         let (target_system, target_component) = self.target();
         let (msg, command) = match self.settings.mode {
@@ -329,7 +330,7 @@ impl AutopilotLink {
             ),
             CommandMode::Mission => {
                 let seq = hop.mission_seq.ok_or_else(|| {
-                    Error::Link("`mission` mode needs the hop's mission item number".into())
+                    LinkError::Config("`mission` mode needs the hop's mission item number".into())
                 })?;
                 let long = COMMAND_LONG_DATA {
                     param1: f32::from(seq),

@@ -16,8 +16,8 @@ use super::graph::WaypointGraph;
 use super::health::LinkState;
 use super::wire::transport::Endpoint;
 use super::wire::{InboundCounts, Signer, SigningKey};
-use crate::Error;
 use crate::config::{CommandMode, LinkConfig};
+use crate::{Error, LinkError};
 
 /// What the link did over a run, for the run report.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -66,7 +66,7 @@ pub fn signer_from_config(config: &LinkConfig) -> Result<Option<Signer>, Error> 
         return Ok(None);
     }
     let path = config.signing.key_file.as_ref().ok_or_else(|| {
-        Error::Link(
+        LinkError::Config(
             "link.signing.enabled needs link.signing.key_file (32 bytes, or 64 hex digits, \
              readable only by you); or set link.signing.enabled = false"
                 .to_owned(),
@@ -178,10 +178,12 @@ impl FlightLink {
             .map(|(xy, label)| {
                 let p = self.at(xy);
                 self.guard.admit(&p).map_err(|v| {
-                    Error::Link(format!(
-                        "{label} at {:.1} m altitude is refused by the guard ({v:?})",
-                        self.altitude_m
-                    ))
+                    LinkError::Refused {
+                        label,
+                        altitude_m: self.altitude_m,
+                        reason: format!("{v:?}"),
+                    }
+                    .into()
                 })
             })
             .collect()

@@ -5,7 +5,7 @@
 
 use super::fence::{Fence, Polygon};
 use super::plan::Plan;
-use crate::Error;
+use crate::{Error, LinkError};
 
 /// How much further than the fence margin a generated grid point must be from the fence.
 const GRID_SLACK_M: f64 = 0.05;
@@ -54,14 +54,12 @@ impl WaypointGraph {
     pub fn build(nodes: Vec<Node>, fence: &Fence, rules: &GraphRules) -> Result<Self, Error> {
         let n = nodes.len();
         if n == 0 {
-            return Err(Error::Link(
-                "the waypoint graph has no waypoints".to_owned(),
-            ));
+            return Err(unusable("the waypoint graph has no waypoints".to_owned()));
         }
         for node in &nodes {
             let xy = node.enu;
             if !fence.inclusion.contains(xy) {
-                return Err(Error::Link(format!(
+                return Err(unusable(format!(
                     "{} lies outside the inclusion fence",
                     node.label
                 )));
@@ -71,7 +69,7 @@ impl WaypointGraph {
                 .iter()
                 .any(|x| x.segment_distance(xy, xy) < rules.no_fly_margin_m)
             {
-                return Err(Error::Link(format!(
+                return Err(unusable(format!(
                     "{} lies within {} m of a no-fly zone",
                     node.label, rules.no_fly_margin_m
                 )));
@@ -102,7 +100,7 @@ impl WaypointGraph {
         if n > 1 {
             for i in 0..n {
                 if (0..n).all(|j| j == i || dist[i * n + j].is_infinite()) {
-                    return Err(Error::Link(format!(
+                    return Err(unusable(format!(
                         "{} has no safe edge (every neighbour is over {} m away or behind a no-fly zone)",
                         nodes[i].label, rules.max_edge_m
                     )));
@@ -151,7 +149,7 @@ impl WaypointGraph {
     /// points that are safe nodes.
     pub fn grid(fence: &Fence, spacing_m: f64, rules: &GraphRules) -> Result<Self, Error> {
         if !(spacing_m.is_finite() && spacing_m > 0.0 && spacing_m <= rules.max_edge_m) {
-            return Err(Error::Link(format!(
+            return Err(unusable(format!(
                 "grid spacing {spacing_m} m: expected > 0 and <= the longest edge ({} m)",
                 rules.max_edge_m
             )));
@@ -235,4 +233,9 @@ impl WaypointGraph {
                 .collect(),
         )
     }
+}
+
+/// The waypoint graph cannot be built: why.
+fn unusable(reason: String) -> Error {
+    LinkError::WaypointGraph(reason).into()
 }

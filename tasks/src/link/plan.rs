@@ -7,7 +7,7 @@ use serde::Deserialize;
 
 use super::fence::Polygon;
 use super::geodesy::{Geodetic, LocalFrame};
-use crate::Error;
+use crate::{Error, LinkError};
 
 const MAV_CMD_NAV_WAYPOINT: u32 = 16;
 const MAV_CMD_NAV_TAKEOFF: u32 = 22;
@@ -81,7 +81,11 @@ pub struct Plan {
 }
 
 fn bad(path: &Path, what: impl std::fmt::Display) -> Error {
-    Error::Link(format!("{}: {what}", path.display()))
+    LinkError::Plan {
+        path: path.to_owned(),
+        reason: what.to_string(),
+    }
+    .into()
 }
 
 impl Plan {

@@ -126,16 +126,22 @@ fn an_unconnected_waypoint_is_a_load_error_naming_it() {
         max_edge_m: 70.0,
         ..GraphRules::default()
     };
-    let e = WaypointGraph::from_plan(&plan, &fence_of(&plan), &rules)
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("waypoint 8 (mission.items[8])"), "{e}");
+    match WaypointGraph::from_plan(&plan, &fence_of(&plan), &rules) {
+        Err(crate::Error::Link(crate::LinkError::WaypointGraph(why))) => {
+            assert!(why.contains("waypoint 8 (mission.items[8])"), "{why}");
+        }
+        other => panic!("expected a waypoint graph error, got {other:?}"),
+    }
 }
 
 #[test]
 fn malformed_plans_are_refused_with_the_file_and_field() {
-    let e = load("{ not json").unwrap_err().to_string();
-    assert!(e.contains("field.plan"), "{e}");
+    match load("{ not json") {
+        Err(crate::Error::Link(crate::LinkError::Plan { path, .. })) => {
+            assert!(path.ends_with("field.plan"), "{}", path.display());
+        }
+        other => panic!("expected a plan error, got {other:?}"),
+    }
     let survey = r#"{"type": "ComplexItem", "complexItemType": "survey"}"#;
     let e = load(&plan_text(&AROUND, Some(survey)))
         .unwrap_err()

@@ -10,11 +10,11 @@ use super::reconstruct::Reconstruction;
 use super::record::FlightLog;
 use super::replay::ImageSource;
 use super::state::{FlightState, GatedFrame};
-use crate::Error;
 use crate::geometry::MetricFrame;
 use crate::link::{FlightLink, Geodetic};
 use crate::mission::{CostModel, CostedTask, Work};
 use crate::perception::{ImageEncoder, PatchFeatures, RgbImage};
+use crate::{Error, ReplayError};
 
 /// The first error any task hit; the run stops on it.
 pub type ErrorSlot = Arc<Mutex<Option<Error>>>;
@@ -98,7 +98,10 @@ fn encode(
             f.height,
             f.rgb.as_slice(),
         )
-        .ok_or_else(|| Error::Replay(format!("{}: RGB data does not fill the frame", f.label)))?;
+        .ok_or_else(|| ReplayError::Frame {
+            label: f.label.clone(),
+            reason: "RGB data does not fill the frame".to_owned(),
+        })?;
         resized = image::imageops::resize(
             &image,
             size.0,

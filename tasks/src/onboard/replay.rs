@@ -8,8 +8,8 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::Error;
 use crate::link::Geodetic;
+use crate::{Error, ReplayError};
 
 pub const IMAGES_CSV: &str = "images.csv";
 pub const GPS_CSV: &str = "gps.csv";
@@ -57,23 +57,22 @@ struct GpsRow {
 
 fn seconds_to_ns(t_s: f64, path: &Path, line: usize) -> Result<u64, Error> {
     if !(t_s.is_finite() && t_s >= 0.0) {
-        return Err(Error::Replay(format!(
-            "{}: line {line}: t_s must be a non-negative number of seconds, got {t_s}",
-            path.display()
-        )));
+        return Err(bad_row(
+            path,
+            line,
+            format!("t_s must be a non-negative number of seconds, got {t_s}"),
+        ));
     }
     Ok((t_s * 1e9).round() as u64)
 }
 
 fn read_rows<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Vec<(usize, T)>, Error> {
-    let mut reader = csv::Reader::from_path(path)
-        .map_err(|e| Error::Replay(format!("{}: {e}", path.display())))?;
+    let mut reader = csv::Reader::from_path(path).map_err(|e| bad_file(path, e))?;
     let mut rows = Vec::new();
     for (i, row) in reader.deserialize().enumerate() {
         // Line 1 is the header.
         let line = i + 2;
-        let row: T =
-            row.map_err(|e| Error::Replay(format!("{}: line {line}: {e}", path.display())))?;
+        let row: T = row.map_err(|e| bad_row(path, line, e.to_string()))?;
         rows.push((line, row));
     }
     Ok(rows)
@@ -99,25 +98,19 @@ impl ReplaySource {
             let t = seconds_to_ns(row.t_s, &images_csv, line)?;
             let file = dir.join(&row.file);
             if !file.is_file() {
-                return Err(Error::Replay(format!(
-                    "{}: line {line}: no image {}",
-                    images_csv.display(),
-                    file.display()
-                )));
+                return Err(bad_row(
+                    &images_csv,
+                    line,
+                    format!("no image {}", file.display()),
+                ));
             }
             if images.last().is_some_and(|(last, _)| *last > t) {
-                return Err(Error::Replay(format!(
-                    "{}: line {line}: t_s goes backwards",
-                    images_csv.display()
-                )));
+                return Err(bad_row(&images_csv, line, "t_s goes backwards".to_owned()));
             }
             images.push((t, file));
         }
         if images.is_empty() {
-            return Err(Error::Replay(format!(
-                "{}: no frames listed",
-                images_csv.display()
-            )));
+            return Err(bad_file(&images_csv, "no frames listed"));
         }
         let gps_csv = dir.join(GPS_CSV);
         let mut fixes: Vec<(u64, Geodetic)> = Vec::new();
@@ -128,19 +121,17 @@ impl ReplaySource {
                 && row.alt_m.is_finite()
                 && row.alt_m.abs() < 1e5;
             if !valid {
-                return Err(Error::Replay(format!(
-                    "{}: line {line}: not a position on Earth: {}, {}, {} m",
-                    gps_csv.display(),
-                    row.lat_deg,
-                    row.lon_deg,
-                    row.alt_m
-                )));
+                return Err(bad_row(
+                    &gps_csv,
+                    line,
+                    format!(
+                        "not a position on Earth: {}, {}, {} m",
+                        row.lat_deg, row.lon_deg, row.alt_m
+                    ),
+                ));
             }
             if fixes.last().is_some_and(|(last, _)| *last > t) {
-                return Err(Error::Replay(format!(
-                    "{}: line {line}: t_s goes backwards",
-                    gps_csv.display()
-                )));
+                return Err(bad_row(&gps_csv, line, "t_s goes backwards".to_owned()));
             }
             fixes.push((
                 t,
@@ -195,7 +186,7 @@ impl ReplaySource {
     fn load(&self, index: usize) -> Result<SourceFrame, Error> {
         let (t_ns, path) = &self.images[index];
         let image = image::open(path)
-            .map_err(|e| Error::Replay(format!("{}: {e}", path.display())))?
+            .map_err(|e| bad_file(path, e))?
             .into_rgb8();
         let label = path
             .strip_prefix(&self.dir)
@@ -252,8 +243,7 @@ impl ReplayWriter {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let table = |name: &str| {
             let path = dir.join(name);
-            csv::Writer::from_path(&path)
-                .map_err(|e| Error::Replay(format!("{}: {e}", path.display())))
+            csv::Writer::from_path(&path).map_err(|e| bad_file(&path, e))
         };
         Ok(Self {
             dir: dir.to_owned(),
@@ -272,7 +262,7 @@ impl ReplayWriter {
         let file = format!("frame_{:05}.png", self.frames);
         let path = self.dir.join(&file);
         image::save_buffer(&path, rgb, width, height, image::ExtendedColorType::Rgb8)
-            .map_err(|e| Error::Replay(format!("{}: {e}", path.display())))?;
+            .map_err(|e| bad_file(&path, e))?;
         self.frames += 1;
         let row = ImageRow {
             t_s: t_ns as f64 * 1e-9,
@@ -280,7 +270,7 @@ impl ReplayWriter {
         };
         self.images
             .serialize(row)
-            .map_err(|e| Error::Replay(format!("{}: {e}", self.dir.join(IMAGES_CSV).display())))
+            .map_err(|e| bad_file(&self.dir.join(IMAGES_CSV), e))
     }
 
     pub fn fix(&mut self, t_ns: u64, at: &Geodetic) -> Result<(), Error> {
@@ -292,7 +282,7 @@ impl ReplayWriter {
         };
         self.gps
             .serialize(row)
-            .map_err(|e| Error::Replay(format!("{}: {e}", self.dir.join(GPS_CSV).display())))
+            .map_err(|e| bad_file(&self.dir.join(GPS_CSV), e))
     }
 
     /// Flushes both tables; what was written is complete once this returns.
@@ -305,6 +295,23 @@ impl ReplayWriter {
         }
         Ok(())
     }
+}
+
+fn bad_row(path: &Path, line: usize, reason: String) -> Error {
+    ReplayError::Row {
+        path: path.to_owned(),
+        line,
+        reason,
+    }
+    .into()
+}
+
+fn bad_file(path: &Path, reason: impl std::fmt::Display) -> Error {
+    ReplayError::File {
+        path: path.to_owned(),
+        reason: reason.to_string(),
+    }
+    .into()
 }
 
 #[cfg(test)]

@@ -61,23 +61,31 @@ fn error_of(dir: &Path) -> String {
     ReplaySource::open(dir).unwrap_err().to_string()
 }
 
+/// The table and line a refused sequence names, and why.
+fn row_of(dir: &Path) -> (String, usize, String) {
+    match ReplaySource::open(dir) {
+        Err(Error::Replay(ReplayError::Row { path, line, reason })) => (
+            path.file_name().unwrap().to_string_lossy().into_owned(),
+            line,
+            reason,
+        ),
+        other => panic!("expected a replay row error, got {other:?}"),
+    }
+}
+
 #[test]
 fn bad_sequences_are_refused_naming_file_and_line() {
     let dir = sequence("missing");
     std::fs::remove_file(dir.join("frame_00002.png")).unwrap();
-    let e = error_of(&dir);
-    assert!(
-        e.contains("images.csv: line 4") && e.contains("frame_00002.png"),
-        "{e}"
-    );
+    let (table, line, reason) = row_of(&dir);
+    assert_eq!((table.as_str(), line), ("images.csv", 4));
+    assert!(reason.contains("frame_00002.png"), "{reason}");
 
     let dir = sequence("latitude");
     std::fs::write(dir.join(GPS_CSV), "t_s,lat_deg,lon_deg,alt_m\n0,95,0,40\n").unwrap();
-    let e = error_of(&dir);
-    assert!(
-        e.contains("gps.csv: line 2") && e.contains("not a position"),
-        "{e}"
-    );
+    let (table, line, reason) = row_of(&dir);
+    assert_eq!((table.as_str(), line), ("gps.csv", 2));
+    assert!(reason.starts_with("not a position"), "{reason}");
 
     let dir = sequence("backwards");
     std::fs::write(

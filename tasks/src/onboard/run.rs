@@ -15,7 +15,6 @@ use super::reconstruct::Reconstruction;
 use super::record::{FlightLog, LogSummary};
 use super::replay::ImageSource;
 use super::state::{FlightState, FlightTaskResult, FrameCounts};
-use crate::Error;
 use crate::config::{F3drBackend, HaloConfig};
 use crate::geometry::{GeometryReport, Reconstructor};
 use crate::link::{Fence, FlightLink, FlightLinkReport, GraphRules, Plan, WaypointGraph, export};
@@ -23,6 +22,7 @@ use crate::mission::MapCore;
 use crate::perception::{
     ImageEncoder, TextEncoder, TractF3dr, TractImageEncoder, TractImageEncoderOptions,
 };
+use crate::{Error, LinkError};
 
 /// Hops keep this far inside the fence's edges (GPS error, the vehicle's turn).
 const FENCE_MARGIN_M: f64 = 5.0;
@@ -117,11 +117,12 @@ pub fn run_flight(
 ) -> Result<FlightReport, Error> {
     let wall = Stopwatch::start();
     if config.geometry.model.backend != F3drBackend::Tract {
-        return Err(Error::Link(
+        return Err(LinkError::Config(
             "halo fly maps with a real network: set geometry.model.backend = \"tract\" \
              (config/orin.toml does)"
                 .to_owned(),
-        ));
+        )
+        .into());
     }
     let plan = Plan::load(&options.plan)?;
     let fence = fence_of(&plan, config);
