@@ -242,6 +242,29 @@ mod tests {
     }
 
     #[test]
+    fn the_new_noise_cost_and_anchor_keys_are_checked_by_name() {
+        let found = problems(&[("a.toml", "[runtime]\ncost_profile = \"jetson\"\n")]);
+        assert_eq!(found[0].key, "runtime.cost_profile", "{found:?}");
+        assert!(found[0].message.contains("`dev`"), "{found:?}");
+        let found = problems(&[(
+            "b.toml",
+            "[sim.gps]\nbias_m = [8.0, nan, 0.0]\n[sim.imu]\nvelocity_sigma_mps = -0.1\n\
+             [geometry.pose_graph]\nanchor_rotation_sigma_with_gps_rad = 0.0\n\
+             anchor_translation_sigma_with_gps_m = inf\n",
+        )]);
+        let keys: Vec<&str> = found.iter().map(|p| p.key.as_str()).collect();
+        for key in [
+            "sim.gps.bias_m",
+            "sim.imu.velocity_sigma_mps",
+            "geometry.pose_graph.anchor_rotation_sigma_with_gps_rad",
+            "geometry.pose_graph.anchor_translation_sigma_with_gps_m",
+        ] {
+            assert!(keys.contains(&key), "{key} not named in {found:?}");
+        }
+        assert!(found.iter().all(|p| p.file == "b.toml"), "{found:?}");
+    }
+
+    #[test]
     fn broken_toml_names_the_file() {
         let found = problems(&[("broken.toml", "[planner\n")]);
         assert_eq!(found[0].file, "broken.toml");
