@@ -86,7 +86,7 @@ fn guarded(
     let mut s = lock(&shared.state);
     let result = body(&mut s, ctx);
     let work = s.core.take_work();
-    ctx.set_modelled_exec_ns(shared.cost.exec_ns(task, &work));
+    shared.cost.charge(task, ctx, &work);
     if let Err(e) = result {
         let mut slot = shared
             .errors
@@ -102,22 +102,6 @@ fn guarded(
         ctx.request_stop(reason.clone());
     }
 }
-
-/// Charges the job for what the map core counted so far (work done outside the core is
-/// added to it first). A job charges before it publishes, since its outputs are stamped with
-/// its modelled end; [`guarded`] charges the whole job again at its end.
-fn charge(cost: &CostModel, task: CostedTask, ctx: &mut JobContext<'_>, s: &MissionState) {
-    ctx.set_modelled_exec_ns(cost.exec_ns(task, &s.core.work()));
-}
-
-/// The job did only what the map core counted.
-const NO_WORK: Work = Work {
-    items: 0.0,
-    pixels: 0.0,
-    cells: 0.0,
-    frames: 0.0,
-    nodes: 0.0,
-};
 
 pub fn build(
     config: &HaloConfig,
@@ -202,10 +186,10 @@ pub fn build(
                     let work = Work {
                         items: 1.0,
                         pixels: f64::from(frame.width) * f64::from(frame.height),
-                        ..NO_WORK
+                        ..Work::default()
                     };
                     s.core.add_work(&work);
-                    charge(&cost, CostedTask::Camera, ctx, s);
+                    cost.charge(CostedTask::Camera, ctx, &s.core.work());
                     frames.push(ctx.publish_ns(), Arc::new(captured));
                     Ok(())
                 });
@@ -221,16 +205,16 @@ pub fn build(
             spec("perceive", &t.perceive)?,
             &perceive_trigger,
             move |ctx: &mut JobContext<'_>| {
-                let mut work = NO_WORK;
+                let mut work = Work::default();
                 while let Some(captured) = frames.pop(ctx.start_ns()) {
                     let mut features = PatchFeatures::default();
                     let frame = &captured.value.frame;
                     work.add(&Work {
                         items: 1.0,
                         pixels: f64::from(frame.width) * f64::from(frame.height),
-                        ..NO_WORK
+                        ..Work::default()
                     });
-                    ctx.set_modelled_exec_ns(cost.exec_ns(CostedTask::Perceive, &work));
+                    cost.charge(CostedTask::Perceive, ctx, &work);
                     match encoder.encode(frame, &mut features) {
                         Ok(()) => {
                             let observation = Observation {
@@ -262,7 +246,7 @@ pub fn build(
             move |ctx: &mut JobContext<'_>| {
                 guarded(&shared, CostedTask::Reconstruct, ctx, |s, ctx| {
                     let mut done = Vec::new();
-                    let mut work = NO_WORK;
+                    let mut work = Work::default();
                     while let Some(observation) = perceived.pop(ctx.start_ns()) {
                         let r = s.reconstruct(observation.value)?;
                         work.frames += r.network_frames;
@@ -270,7 +254,7 @@ pub fn build(
                         done.extend(r.ready);
                     }
                     s.core.add_work(&work);
-                    charge(&cost, CostedTask::Reconstruct, ctx, s);
+                    cost.charge(CostedTask::Reconstruct, ctx, &s.core.work());
                     for ready in done {
                         observations.push(ctx.publish_ns(), ready);
                     }
@@ -293,7 +277,7 @@ pub fn build(
                     while let Some(observation) = observations.pop(ctx.start_ns()) {
                         s.fuse(&observation.value)?;
                     }
-                    charge(&cost, CostedTask::Fuse, ctx, s);
+                    cost.charge(CostedTask::Fuse, ctx, &s.core.work());
                     frontier_trigger.fire(ctx.publish_ns());
                     relevance_trigger.fire(ctx.publish_ns());
                     Ok(())
@@ -311,7 +295,7 @@ pub fn build(
             move |ctx: &mut JobContext<'_>| {
                 guarded(&shared, CostedTask::Frontiers, ctx, |s, ctx| {
                     s.update_frontiers();
-                    charge(&cost, CostedTask::Frontiers, ctx, s);
+                    cost.charge(CostedTask::Frontiers, ctx, &s.core.work());
                     local_trigger.fire(ctx.publish_ns());
                     Ok(())
                 });
@@ -340,7 +324,7 @@ pub fn build(
             move |ctx: &mut JobContext<'_>| {
                 guarded(&shared, CostedTask::GlobalPlan, ctx, |s, ctx| {
                     s.plan_global()?;
-                    charge(&cost, CostedTask::GlobalPlan, ctx, s);
+                    cost.charge(CostedTask::GlobalPlan, ctx, &s.core.work());
                     local_trigger.fire(ctx.publish_ns());
                     Ok(())
                 });
@@ -371,7 +355,7 @@ pub fn build(
             move |ctx: &mut JobContext<'_>| {
                 guarded(&shared, CostedTask::Vehicle, ctx, |s, ctx| {
                     s.step_vehicle(period_ns, ctx.release_ns() + period_ns)?;
-                    charge(&cost, CostedTask::Vehicle, ctx, s);
+                    cost.charge(CostedTask::Vehicle, ctx, &s.core.work());
                     let done = s.vehicle.route_done();
                     if done && !was_done {
                         local_trigger.fire(ctx.publish_ns());
@@ -426,7 +410,7 @@ pub fn build(
         graph.periodic(
             spec("monitor", &t.monitor)?,
             move |ctx: &mut JobContext<'_>| {
-                ctx.set_modelled_exec_ns(cost.exec_ns(CostedTask::Monitor, &NO_WORK));
+                cost.charge(CostedTask::Monitor, ctx, &Work::default());
                 if interrupt
                     .as_ref()
                     .is_some_and(|flag| flag.load(Ordering::Relaxed))

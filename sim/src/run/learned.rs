@@ -76,7 +76,10 @@ impl LearnedGeometry {
         self.waiting.insert(frame.t_ns, Arc::clone(&observation));
         let before = self.reconstructor.report();
         let metric = self.reconstructor.push(geometry_frame, hint)?;
-        let network_frames = self.network_frames(&before, &self.reconstructor.report());
+        let network_frames = self
+            .reconstructor
+            .report()
+            .network_frames_since(&before, self.steady_frames);
         let mut ready = Vec::with_capacity(metric.len());
         for m in metric {
             // Overlap frames come back once per batch they are in: fused the first time.
@@ -97,18 +100,5 @@ impl LearnedGeometry {
             ready,
             network_frames,
         })
-    }
-
-    /// A batch counts as a steady batch's frames; a loop batch as the keyframe and its
-    /// candidates.
-    fn network_frames(&self, before: &GeometryReport, after: &GeometryReport) -> f64 {
-        let batches = (after.batches - before.batches) as f64;
-        let loop_frames = if after.loop_batches > before.loop_batches {
-            (after.loop_batches - before.loop_batches + after.loop_candidates
-                - before.loop_candidates) as f64
-        } else {
-            0.0
-        };
-        batches * self.steady_frames + loop_frames
     }
 }

@@ -39,6 +39,19 @@ pub struct GeometryReport {
 }
 
 impl GeometryReport {
+    /// Frames the network ran on since `before`, for the cost model: a batch counts as
+    /// `steady_frames` (new and overlap), a loop batch as its keyframe and candidates.
+    pub fn network_frames_since(&self, before: &GeometryReport, steady_frames: f64) -> f64 {
+        let batches = (self.batches - before.batches) as f64;
+        let loop_frames = if self.loop_batches > before.loop_batches {
+            (self.loop_batches - before.loop_batches + self.loop_candidates
+                - before.loop_candidates) as f64
+        } else {
+            0.0
+        };
+        batches * steady_frames + loop_frames
+    }
+
     pub(super) fn count_scale(&mut self, source: ScaleSource, scale: f64) {
         self.last_scale = scale;
         match source {

@@ -3,6 +3,7 @@
 //! this model is not used; the deadline report keeps both, so a profile can be checked against
 //! the machine it claims to describe.
 
+use halo_runtime::JobContext;
 use serde::{Deserialize, Serialize};
 
 /// The tasks of the mission graph that do work the model charges.
@@ -242,6 +243,13 @@ impl CostModel {
     /// The job's modelled execution time, nanoseconds.
     pub fn exec_ns(&self, task: CostedTask, work: &Work) -> u64 {
         (self.cost(task).ms(work) * 1e6).round().max(0.0) as u64
+    }
+
+    /// Declares `work`'s cost as the running job's time on the virtual clock (ignored on
+    /// the real clock). A job charges before it publishes, since its outputs are stamped
+    /// with its modelled end, and again once it is done.
+    pub fn charge(&self, task: CostedTask, ctx: &mut JobContext<'_>, work: &Work) {
+        ctx.set_modelled_exec_ns(self.exec_ns(task, work));
     }
 }
 

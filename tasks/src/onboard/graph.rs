@@ -51,7 +51,7 @@ fn guarded(
     let mut s = lock(&shared.state);
     let result = body(&mut s, ctx);
     let work = s.core.take_work();
-    ctx.set_modelled_exec_ns(shared.cost.exec_ns(task, &work));
+    shared.cost.charge(task, ctx, &work);
     if let Err(e) = result {
         keep_error(&shared.errors, ctx, e);
     }
@@ -61,13 +61,6 @@ fn guarded(
     if let Some(reason) = &s.finished {
         ctx.request_stop(reason.clone());
     }
-}
-
-/// Charges the job for what the map core counted so far. A job charges before it
-/// publishes, since its outputs are stamped with its modelled end; [`guarded`] charges the
-/// whole job again at its end.
-fn charge(cost: &CostModel, task: CostedTask, ctx: &mut JobContext<'_>, s: &FlightState) {
-    ctx.set_modelled_exec_ns(cost.exec_ns(task, &s.core.work()));
 }
 
 /// The parts the graph's tasks own besides the shared state.
@@ -186,7 +179,7 @@ pub fn build(
         graph.periodic(
             t.camera.to_spec("camera")?,
             move |ctx: &mut JobContext<'_>| {
-                ctx.set_modelled_exec_ns(cost_camera.exec_ns(CostedTask::Camera, &Work::default()));
+                cost_camera.charge(CostedTask::Camera, ctx, &Work::default());
                 let frame = match source.next_frame(ctx.release_ns()) {
                     Ok(frame) => frame,
                     Err(e) => return keep_error(&errors, ctx, e),
@@ -202,7 +195,7 @@ pub fn build(
                     pixels: f64::from(frame.width) * f64::from(frame.height),
                     ..Work::default()
                 };
-                ctx.set_modelled_exec_ns(cost_camera.exec_ns(CostedTask::Camera, &taken));
+                cost_camera.charge(CostedTask::Camera, ctx, &taken);
                 let gated = {
                     let mut s = lock(&state);
                     if let Some(fix) = &frame.fix
@@ -241,7 +234,7 @@ pub fn build(
                         pixels: f64::from(size.0) * f64::from(size.1),
                         ..Work::default()
                     });
-                    ctx.set_modelled_exec_ns(cost.exec_ns(CostedTask::Perceive, &work));
+                    cost.charge(CostedTask::Perceive, ctx, &work);
                     let mut features = PatchFeatures::default();
                     if let Err(e) = encode(encoder.as_mut(), size, &gated.value, &mut features) {
                         return keep_error(&errors, ctx, e);
@@ -265,11 +258,11 @@ pub fn build(
                 let mut work = Work::default();
                 while let Some(item) = perceived.pop(ctx.start_ns()) {
                     let (gated, features) = item.value;
-                    let before = r.network_frames(steady);
+                    let before = r.report();
                     let pushed = r.push(&gated, features);
                     work.items += 1.0;
-                    work.frames += r.network_frames(steady) - before;
-                    ctx.set_modelled_exec_ns(cost.exec_ns(CostedTask::Reconstruct, &work));
+                    work.frames += r.report().network_frames_since(&before, steady);
+                    cost.charge(CostedTask::Reconstruct, ctx, &work);
                     match pushed {
                         Ok(ready) => {
                             lock(&state).counts.reconstructed += ready.len() as u64;
@@ -297,7 +290,7 @@ pub fn build(
                     while let Some(m) = metric.pop(ctx.start_ns()) {
                         s.fuse(&m.value.0, &m.value.1)?;
                     }
-                    charge(&cost, CostedTask::Fuse, ctx, s);
+                    cost.charge(CostedTask::Fuse, ctx, &s.core.work());
                     frontier_trigger.fire(ctx.publish_ns());
                     relevance_trigger.fire(ctx.publish_ns());
                     Ok(())
@@ -314,7 +307,7 @@ pub fn build(
             move |ctx: &mut JobContext<'_>| {
                 guarded(&shared, CostedTask::Frontiers, ctx, |s, ctx| {
                     s.update_frontiers();
-                    charge(&cost, CostedTask::Frontiers, ctx, s);
+                    cost.charge(CostedTask::Frontiers, ctx, &s.core.work());
                     local_trigger.fire(ctx.publish_ns());
                     Ok(())
                 });
@@ -341,7 +334,7 @@ pub fn build(
             move |ctx: &mut JobContext<'_>| {
                 guarded(&shared, CostedTask::GlobalPlan, ctx, |s, ctx| {
                     s.plan_global()?;
-                    charge(&cost, CostedTask::GlobalPlan, ctx, s);
+                    cost.charge(CostedTask::GlobalPlan, ctx, &s.core.work());
                     local_trigger.fire(ctx.publish_ns());
                     Ok(())
                 });
@@ -409,7 +402,7 @@ pub fn build(
         graph.periodic(
             t.monitor.to_spec("monitor")?,
             move |ctx: &mut JobContext<'_>| {
-                ctx.set_modelled_exec_ns(cost.exec_ns(CostedTask::Monitor, &Work::default()));
+                cost.charge(CostedTask::Monitor, ctx, &Work::default());
                 if interrupt
                     .as_ref()
                     .is_some_and(|flag| flag.load(Ordering::Relaxed))

@@ -30,13 +30,6 @@ impl Reconstruction {
         self.reconstructor.report()
     }
 
-    /// Frames the network has run on so far, for the cost model: `steady_frames` (new and
-    /// overlap) per batch, and each loop batch's keyframe and candidates.
-    pub fn network_frames(&self, steady_frames: f64) -> f64 {
-        let r = self.reconstructor.report();
-        r.batches as f64 * steady_frames + (r.loop_batches + r.loop_candidates) as f64
-    }
-
     /// One perceived frame in; the frames that became metric out.
     pub fn push(&mut self, gated: &GatedFrame, features: PatchFeatures) -> Result<Ready, Error> {
         let frame = &gated.frame;
