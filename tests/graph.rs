@@ -7,8 +7,8 @@ use std::sync::Arc;
 
 use halo_onboard::WiredTask;
 use halo_onboard::flight::{FlightOptions, ImageSource, SourceFrame, prepare_flight};
+use halo_sim::config::SimSetup;
 use halo_sim::run::{RunOptions, prepare_mission};
-use halo_tasks::config::HaloConfig;
 use halo_tasks::link::{Fence, Geodetic, LocalFrame, Polygon, export};
 use halo_tasks::perception::TextEncoder;
 use halo_tasks::perception::fixtures::{FlatText, tiny_image_encoder_onnx, tiny_vggt_onnx};
@@ -62,7 +62,8 @@ fn sim_and_fly_wire_the_same_mission_graph() {
         encoder.display(),
         vggt.display()
     );
-    let config = HaloConfig::from_layers(&[("one-graph.toml", &layer)]).unwrap();
+    let setup = SimSetup::from_layers(&[("one-graph.toml", &layer)]).unwrap();
+    let config = &setup.halo;
     let fence = Fence {
         frame: LocalFrame::new(Geodetic {
             lat_deg: 39.95,
@@ -86,13 +87,13 @@ fn sim_and_fly_wire_the_same_mission_graph() {
     std::fs::write(&plan, export::plan_json(&fence, &[], 40.0).to_string()).unwrap();
 
     let text: Arc<dyn TextEncoder> = Arc::new(FlatText(8));
-    let sim = prepare_mission(&config, Arc::clone(&text), &mut RunOptions::default()).unwrap();
+    let sim = prepare_mission(&setup, Arc::clone(&text), &mut RunOptions::default()).unwrap();
     let options = FlightOptions {
         plan,
         mavlink: Some("udpout:127.0.0.1:9".to_owned()),
         ..FlightOptions::default()
     };
-    let fly = prepare_flight(&config, text, Box::new(NoFrames), &options).unwrap();
+    let fly = prepare_flight(config, text, Box::new(NoFrames), &options).unwrap();
 
     // The link is the flight platform's endpoint (the simulator's only with --mavlink).
     let sim_shape = shape(&sim.built.tasks);

@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use halo_sim::config::SimSetup;
 use halo_sim::missions::{TABLE_II, mission};
 use halo_sim::run::{MissionResult, RunOptions, run_mission};
-use halo_tasks::config::HaloConfig;
 use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
 
 fn root() -> PathBuf {
@@ -15,7 +15,7 @@ fn root() -> PathBuf {
 }
 
 /// The sim profile plus the mission, with model paths anchored at the repository.
-fn config_for(name: &str, seed: u64) -> HaloConfig {
+fn config_for(name: &str, seed: u64) -> SimSetup {
     let m = mission(name).unwrap();
     let mut toml = format!(
         "[sim]\nworld = \"{}\"\nseed = {seed}\n[mission]\ntasks = [\n",
@@ -32,21 +32,18 @@ fn config_for(name: &str, seed: u64) -> HaloConfig {
     toml += "]\n[mapping]\nbackend = \"cpu\"\n";
     let profile = std::fs::read_to_string(root().join("config/sim.toml")).unwrap();
     let no_files: &[&Path] = &[];
-    let mut config = HaloConfig::load_with_overrides(
-        ("config/sim.toml", &profile),
-        no_files,
-        &[("test", &toml)],
-    )
-    .unwrap();
-    let text = &mut config.perception.text_encoder;
+    let mut config =
+        SimSetup::load_with_overrides(("config/sim.toml", &profile), no_files, &[("test", &toml)])
+            .unwrap();
+    let text = &mut config.halo.perception.text_encoder;
     text.model = root().join(&text.model);
     text.tokenizer = root().join(&text.tokenizer);
     text.cache_dir = std::env::temp_dir().join("halo-test-embedding-cache");
     config
 }
 
-fn encoder(config: &HaloConfig) -> Option<Arc<dyn TextEncoder>> {
-    match MiniLmEncoder::load(&config.perception.text_encoder) {
+fn encoder(config: &SimSetup) -> Option<Arc<dyn TextEncoder>> {
+    match MiniLmEncoder::load(&config.halo.perception.text_encoder) {
         Ok(e) => Some(Arc::new(e)),
         Err(e) if std::env::var_os("CI").is_none() => {
             eprintln!("SKIPPED: {e} (set CI to make this a failure)");
@@ -114,11 +111,11 @@ fn table_ii_missions_end_within_the_time_limit() {
 fn a_mission_that_cannot_finish_ends_with_a_reason() {
     // PolyCity has no lake: the oracle never fires, and the run must end at the limit.
     let mut config = config_for("polycity-easy", 1);
-    config.mission.tasks = vec![halo_tasks::config::TaskConfig {
+    config.halo.mission.tasks = vec![halo_tasks::config::TaskConfig {
         text: "find a lake".to_owned(),
         goals: vec!["lake".to_owned()],
     }];
-    config.mission.time_limit_s = 60.0;
+    config.halo.mission.time_limit_s = 60.0;
     let Some(text) = encoder(&config) else { return };
     let options = options("no-lake", None);
     let r = run_mission(&config, text, options).unwrap();
@@ -142,7 +139,7 @@ fn a_mission_that_cannot_finish_ends_with_a_reason() {
 #[test]
 fn a_misspelt_goal_class_is_refused_by_name() {
     let mut config = config_for("polycity-easy", 0);
-    config.mission.tasks[0].goals = vec!["blue_carr".to_owned()];
+    config.halo.mission.tasks[0].goals = vec!["blue_carr".to_owned()];
     let Some(text) = encoder(&config) else { return };
     let options = options("typo", None);
     let e = run_mission(&config, text, options).unwrap_err().to_string();
@@ -188,13 +185,13 @@ fn a_mission_maps_with_the_learned_geometry() {
     // The same two minutes of a mission, mapped from the renderer's depth and from the
     // learned-geometry pipeline (simulated F3DR, GPS scale, ICP, pose graph).
     let mut truth_config = config_for("polycity-easy", 0);
-    truth_config.mission.time_limit_s = 120.0;
+    truth_config.halo.mission.time_limit_s = 120.0;
     let mut learned_config = truth_config.clone();
-    learned_config.mapping.geometry = halo_tasks::config::GeometrySource::F3dr;
+    learned_config.halo.mapping.geometry = halo_tasks::config::GeometrySource::F3dr;
     let Some(text) = encoder(&truth_config) else {
         return;
     };
-    let run = |config: &HaloConfig, name: &str| {
+    let run = |config: &SimSetup, name: &str| {
         let options = options(name, None);
         run_mission(config, Arc::clone(&text), options).unwrap()
     };
@@ -256,8 +253,8 @@ fn a_task_that_begins_at_its_goal_scores_one() {
     // The same goal twice: the second task begins where the first was found, within the goal
     // radius, and is found without leaving.
     let mut config = config_for("polycity-easy", 0);
-    let task = config.mission.tasks[0].clone();
-    config.mission.tasks = vec![task.clone(), task];
+    let task = config.halo.mission.tasks[0].clone();
+    config.halo.mission.tasks = vec![task.clone(), task];
     let Some(text) = encoder(&config) else { return };
     let options = options("twice", None);
     let r = run_mission(&config, text, options).unwrap();
@@ -285,11 +282,11 @@ fn a_task_that_begins_at_its_goal_scores_one() {
 #[test]
 fn jobs_are_charged_by_the_cost_model_and_late_ones_are_misses() {
     let mut config = config_for("polycity-easy", 0);
-    config.mission.time_limit_s = 40.0;
+    config.halo.mission.time_limit_s = 40.0;
     // Fuse's modelled time per frame is ~13 ms on the dev profile: a 5 ms deadline makes
     // every fuse job late, and nothing else.
-    config.runtime.tasks.fuse.deadline_ms = Some(5.0);
-    config.runtime.tasks.fuse.budget_ms = Some(5.0);
+    config.halo.runtime.tasks.fuse.deadline_ms = Some(5.0);
+    config.halo.runtime.tasks.fuse.budget_ms = Some(5.0);
     let Some(text) = encoder(&config) else { return };
     let r = run_mission(&config, Arc::clone(&text), options("late-fuse", None)).unwrap();
     let task = |r: &MissionResult, name: &str| {
@@ -318,8 +315,8 @@ fn jobs_are_charged_by_the_cost_model_and_late_ones_are_misses() {
     assert_eq!(r.cost_profile, "dev");
 
     // The Orin profile: the encoder's published 113 ms per 640x480 frame, plus its fixed part.
-    config.runtime.tasks.fuse = halo_tasks::config::HaloConfig::default().runtime.tasks.fuse;
-    config.runtime.cost_profile = halo_tasks::mission::CostProfile::Orin;
+    config.halo.runtime.tasks.fuse = halo_tasks::config::HaloConfig::default().runtime.tasks.fuse;
+    config.halo.runtime.cost_profile = halo_tasks::mission::CostProfile::Orin;
     let r = run_mission(&config, text, options("orin", None)).unwrap();
     let perceive = task(&r, "perceive");
     assert!(

@@ -42,9 +42,9 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::{Arc, Mutex, PoisonError};
 
+use crate::config::SimF3drConfig;
 use glam::{Mat4, Vec3};
 use halo_tasks::Error;
-use halo_tasks::config::SimF3drConfig;
 use halo_tasks::perception::{BatchImage, DepthPoseModel, FrameReconstruction, PinholeIntrinsics};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -279,12 +279,13 @@ mod noise_tests;
 /// The network `[geometry.model]` selects, and for the simulated one the store its frames
 /// must be remembered in (it renders the world itself and finds each frame by its stamp).
 pub fn f3dr_model(
-    config: &halo_tasks::config::HaloConfig,
+    setup: &crate::config::SimSetup,
     intrinsics: Intrinsics,
 ) -> Result<(Box<dyn DepthPoseModel>, Option<FrameStore>), crate::SimError> {
+    let config = &setup.halo;
     Ok(match config.geometry.model.backend {
         halo_tasks::config::F3drBackend::Sim => {
-            let model = SimF3dr::new(&config.sim.f3dr, intrinsics, config.sim.seed ^ 0xf3d7);
+            let model = SimF3dr::new(&setup.sim.f3dr, intrinsics, setup.sim.seed ^ 0xf3d7);
             let store = model.store();
             (Box::new(model), Some(store))
         }

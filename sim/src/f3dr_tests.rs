@@ -1,8 +1,8 @@
 #![allow(clippy::unwrap_used)]
 
 use super::*;
+use crate::config::SimConfidenceSource;
 use glam::{Affine3A, Quat, Vec3};
-use halo_tasks::config::SimConfidenceSource;
 use halo_tasks::perception::RgbImage;
 
 pub(super) fn intrinsics() -> Intrinsics {

@@ -4,8 +4,8 @@
 //! reports local ENU coordinates rather than latitude and longitude. Time comes from the
 //! caller's timestamps (u64 ns); the bias walk uses the time between consecutive calls.
 
+use crate::config::GpsNoiseConfig;
 use glam::DVec3;
-use halo_tasks::config::GpsNoiseConfig;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};

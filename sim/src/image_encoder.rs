@@ -9,7 +9,8 @@
 //! re-normalised. The noise is seeded by the encoder seed and the frame's timestamp, so a frame
 //! always encodes the same way.
 
-use halo_tasks::config::{PerceptionConfig, SimImageEncoderConfig};
+use crate::config::SimImageEncoderConfig;
+use halo_tasks::config::PerceptionConfig;
 use halo_tasks::perception::{PatchFeatures, TextEncoder, l2_normalize};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -1,7 +1,7 @@
 //! Simulated IMU attitude: the true attitude rotated by a small random rotation.
 
+use crate::config::ImuNoiseConfig;
 use glam::{Quat, Vec3};
-use halo_tasks::config::ImuNoiseConfig;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};

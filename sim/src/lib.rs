@@ -7,6 +7,7 @@
 //! nothing here reads a clock.
 
 pub mod camera;
+pub mod config;
 mod conversions;
 mod error;
 pub mod experiment;

@@ -3,8 +3,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use halo_sim::config::SimSetup;
 use halo_tasks::ConfigError;
-use halo_tasks::config::HaloConfig;
 
 pub fn check(files: &[PathBuf], layered: bool, print: bool) -> anyhow::Result<ExitCode> {
     let groups: Vec<Vec<PathBuf>> = if layered {
@@ -15,7 +15,8 @@ pub fn check(files: &[PathBuf], layered: bool, print: bool) -> anyhow::Result<Ex
     let mut problems = Vec::new();
     for group in &groups {
         let names: Vec<String> = group.iter().map(|f| f.display().to_string()).collect();
-        match HaloConfig::load(group) {
+        // The whole schema, the simulator's `[sim]` included, so a typo there is found too.
+        match SimSetup::load(group) {
             Ok(config) => {
                 eprintln!("ok: {}", names.join(" + "));
                 if print {

@@ -8,13 +8,14 @@ use std::sync::{Arc, Mutex};
 
 use anyhow::Context;
 use halo_runtime::Stopwatch;
+use halo_sim::config::SimSetup;
 use halo_sim::experiment::{
     Event, ExperimentMission, RunRecord, RunSpec, RunStore, Shard, Summary, execute, plan_runs,
     write_cr_bars, write_runs_jsonl, write_table_csv, write_table_md, write_trajectories,
 };
 use halo_sim::missions::{TABLE_II, TABLE_II_PLANNERS};
 use halo_sim::run::{RunOptions, run_mission};
-use halo_tasks::config::{HaloConfig, PLANNERS};
+use halo_tasks::config::PLANNERS;
 use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
 
 use super::missions::{MissionLayer, SIM_PROFILE, builtin, missions_file};
@@ -90,7 +91,7 @@ fn missions(args: &Table2Args) -> anyhow::Result<Vec<ExperimentMission>> {
     layers
         .into_iter()
         .map(|m| {
-            let config = HaloConfig::load_with_overrides(
+            let config = SimSetup::load_with_overrides(
                 SIM_PROFILE,
                 &args.configs,
                 &[
@@ -122,7 +123,7 @@ fn table2(args: &Table2Args) -> anyhow::Result<ExitCode> {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let store = RunStore::open(&args.out)?;
     let text: Arc<dyn TextEncoder> = Arc::new(MiniLmEncoder::load(
-        &missions[0].config.perception.text_encoder,
+        &missions[0].config.halo.perception.text_encoder,
     )?);
     eprintln!(
         "table2: {} runs ({} in shard {}/{}), {jobs} jobs, results in {}",
@@ -177,6 +178,7 @@ fn goals_by_mission(missions: &[ExperimentMission]) -> Vec<(String, Vec<String>)
         .map(|m| {
             let goals = m
                 .config
+                .halo
                 .mission
                 .tasks
                 .iter()

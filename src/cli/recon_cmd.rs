@@ -6,8 +6,8 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use std::sync::Arc;
 
+use halo_sim::config::SimSetup;
 use halo_sim::recon::{ReconOptions, ReconResult, ReconVariant, SurveyPattern, run_recon, table};
-use halo_tasks::config::HaloConfig;
 use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
 
 use super::missions::{SIM_PROFILE, quoted};
@@ -76,9 +76,9 @@ pub struct ReconRunArgs {
     out: PathBuf,
 }
 
-fn load(configs: &[PathBuf], world: &str, seed: u64) -> anyhow::Result<HaloConfig> {
+fn load(configs: &[PathBuf], world: &str, seed: u64) -> anyhow::Result<SimSetup> {
     let flags = format!("[sim]\nworld = {}\nseed = {seed}\n", quoted(world));
-    Ok(HaloConfig::load_with_overrides(
+    Ok(SimSetup::load_with_overrides(
         SIM_PROFILE,
         configs,
         &[("<command-line flags>", &flags)],
@@ -86,9 +86,9 @@ fn load(configs: &[PathBuf], world: &str, seed: u64) -> anyhow::Result<HaloConfi
 }
 
 /// The text encoder the simulated image encoder (the loop-closure descriptors) is built on.
-fn text_encoder(config: &HaloConfig) -> anyhow::Result<Arc<dyn TextEncoder>> {
+fn text_encoder(setup: &SimSetup) -> anyhow::Result<Arc<dyn TextEncoder>> {
     Ok(Arc::new(MiniLmEncoder::load(
-        &config.perception.text_encoder,
+        &setup.halo.perception.text_encoder,
     )?))
 }
 

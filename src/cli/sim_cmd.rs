@@ -5,9 +5,9 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use halo_sim::config::SimSetup;
 use halo_sim::run::{MissionResult, Progress, RunOptions, run_mission};
 use halo_sim::world::World;
-use halo_tasks::config::HaloConfig;
 
 use super::missions::{MissionLayer, SIM_PROFILE, builtin, mission_toml, missions_file, quoted};
 use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
@@ -102,7 +102,7 @@ fn record_path(
     args: &RunArgs,
     several: bool,
     name: &str,
-    config: &HaloConfig,
+    setup: &SimSetup,
     out_dir: Option<&Path>,
 ) -> Option<PathBuf> {
     if args.no_record {
@@ -119,7 +119,7 @@ fn record_path(
         (None, Some(dir)) => dir.join("flight.mcap"),
         (None, None) => PathBuf::from("out/flights").join(format!(
             "{name}-{}-seed{}.mcap",
-            config.sim.world, config.sim.seed
+            setup.sim.world, setup.sim.seed
         )),
     })
 }
@@ -225,7 +225,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
     let mut text: Option<Arc<dyn TextEncoder>> = None;
     let mut all_ok = true;
     for m in &missions {
-        let config = HaloConfig::load_with_overrides(
+        let setup = SimSetup::load_with_overrides(
             SIM_PROFILE,
             &args.configs,
             &[
@@ -238,7 +238,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
             Some(t) => Arc::clone(t),
             None => {
                 let loaded: Arc<dyn TextEncoder> =
-                    Arc::new(MiniLmEncoder::load(&config.perception.text_encoder)?);
+                    Arc::new(MiniLmEncoder::load(&setup.halo.perception.text_encoder)?);
                 text = Some(Arc::clone(&loaded));
                 loaded
             }
@@ -255,7 +255,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
             args,
             missions.len() > 1,
             &m.name,
-            &config,
+            &setup,
             out_dir.as_deref(),
         );
         let options = RunOptions {
@@ -279,9 +279,9 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
         };
         eprintln!(
             "mission {}: world {} seed {}, planner {}",
-            m.name, config.sim.world, config.sim.seed, config.planner.name
+            m.name, setup.sim.world, setup.sim.seed, setup.halo.planner.name
         );
-        let result = run_mission(&config, encoder, options)?;
+        let result = run_mission(&setup, encoder, options)?;
         print_summary(&result);
         if let Some(dir) = out_dir {
             eprintln!("wrote {}", dir.join("result.json").display());

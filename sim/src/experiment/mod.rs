@@ -17,7 +17,7 @@ pub use schedule::{Event, Shard, execute};
 pub use store::{RunStore, write_runs_jsonl};
 pub use table::{Cell, Summary, write_table_csv, write_table_md};
 
-use halo_tasks::config::HaloConfig;
+use crate::config::SimSetup;
 
 use crate::SimError;
 use crate::missions::start_points;
@@ -28,7 +28,7 @@ use crate::world::WorldKind;
 #[derive(Debug, Clone)]
 pub struct ExperimentMission {
     pub name: String,
-    pub config: HaloConfig,
+    pub config: SimSetup,
 }
 
 /// One run of the protocol.
@@ -48,12 +48,12 @@ pub struct RunSpec {
 
 impl RunSpec {
     /// The mission's config with this run's seed, start and planner.
-    pub fn config(&self, missions: &[ExperimentMission]) -> HaloConfig {
-        let mut config = missions[self.mission_index].config.clone();
-        config.sim.seed = self.seed;
-        config.sim.start_xy_m = Some(self.start_xy_m);
-        config.planner.name = self.planner.clone();
-        config
+    pub fn config(&self, missions: &[ExperimentMission]) -> SimSetup {
+        let mut setup = missions[self.mission_index].config.clone();
+        setup.sim.seed = self.seed;
+        setup.sim.start_xy_m = Some(self.start_xy_m);
+        setup.halo.planner.name = self.planner.clone();
+        setup
     }
 }
 
@@ -107,7 +107,7 @@ mod tests {
         ["polycity", "forest"]
             .iter()
             .map(|w| {
-                let mut config = HaloConfig::default();
+                let mut config = SimSetup::default();
                 config.sim.world = (*w).to_owned();
                 ExperimentMission {
                     name: format!("{w}-easy"),
@@ -125,7 +125,7 @@ mod tests {
         let keys: std::collections::BTreeSet<&str> = runs.iter().map(|r| r.key.as_str()).collect();
         assert_eq!(keys.len(), runs.len());
         let c = runs[3].config(&missions());
-        assert_eq!(c.planner.name, runs[3].planner);
+        assert_eq!(c.halo.planner.name, runs[3].planner);
         assert_eq!(c.sim.seed, runs[3].seed);
         assert_eq!(c.sim.start_xy_m, Some(runs[3].start_xy_m));
     }

@@ -127,14 +127,14 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+    use crate::config::SimSetup;
     use crate::experiment::ExperimentMission;
     use crate::experiment::plan_runs;
-    use halo_tasks::config::HaloConfig;
 
     fn runs() -> Vec<RunSpec> {
         let missions = vec![ExperimentMission {
             name: "m".to_owned(),
-            config: HaloConfig::default(),
+            config: SimSetup::default(),
         }];
         let planners: Vec<String> = ["halo", "fuel", "vlfm"].map(String::from).to_vec();
         plan_runs(&missions, 3, 2, &planners).unwrap()

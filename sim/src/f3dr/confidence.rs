@@ -2,7 +2,7 @@
 //! range. Nothing here reads the error the model drew, so dropping low confidences removes
 //! the pixels a real network would distrust, not the ones known to be wrong.
 
-use halo_tasks::config::SimF3drConfig;
+use crate::config::SimF3drConfig;
 use halo_tasks::perception::RgbImage;
 
 /// Per-pixel texture of the image the network was given: 0 flat, towards 1 well textured.

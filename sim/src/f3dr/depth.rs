@@ -2,7 +2,7 @@
 //! flat, a per-frame scale and planar tilt (low-frequency error a network makes whole), blur
 //! across depth edges, gross outliers, and a confidence from what the image shows.
 
-use halo_tasks::config::{SimConfidenceSource, SimF3drConfig};
+use crate::config::{SimConfidenceSource, SimF3drConfig};
 use halo_tasks::perception::FrameReconstruction;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;

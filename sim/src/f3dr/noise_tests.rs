@@ -5,7 +5,8 @@
 
 use std::sync::Arc;
 
-use halo_tasks::config::{LoopClosureConfig, SimConfidenceSource, SimF3drConfig};
+use crate::config::{SimConfidenceSource, SimF3drConfig};
+use halo_tasks::config::LoopClosureConfig;
 use halo_tasks::geometry::{
     BetweenKind, GeometryFrame, GeometryReport, Keyframe, LoopCloser, NodeId, PoseGraph,
     PoseGraphParams,

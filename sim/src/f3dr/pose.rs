@@ -1,8 +1,8 @@
 //! The network's camera poses: errors that drift together through a batch (it predicts the
 //! poses jointly), and made-up poses for frames that share no view with the batch.
 
+use crate::config::SimF3drConfig;
 use glam::{Affine3A, Quat, Vec3};
-use halo_tasks::config::SimF3drConfig;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 

@@ -13,13 +13,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use glam::Vec2;
-use halo_tasks::config::HaloConfig;
 use halo_tasks::geometry::{GeometryFrame, GeometryReport, Reconstructor};
 use halo_tasks::perception::{PatchFeatures, TextEncoder, place_descriptor};
 use nalgebra::Point3;
 use serde::Serialize;
 
 use crate::camera::{NadirCamera, world_from_body};
+use crate::config::SimSetup;
 use crate::conversions::{isometry, vector};
 use crate::f3dr::f3dr_model;
 use crate::gps::GpsSensor;
@@ -101,15 +101,16 @@ pub struct ReconResult {
 }
 
 /// Flies the survey, reconstructs it and scores it against the truth.
-pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconResult, SimError> {
-    let mut config = config.clone();
-    let g = &mut config.geometry;
+pub fn run_recon(setup: &SimSetup, options: &ReconOptions) -> Result<ReconResult, SimError> {
+    let mut setup = setup.clone();
+    let g = &mut setup.halo.geometry;
     g.use_gps = options.variant.gps;
     g.icp.enabled = options.variant.icp;
     g.use_pose_graph = options.variant.pose_graph;
     g.loop_closure.enabled &= options.loops;
-    let world = World::from_config(&config.sim)?;
-    let seed = config.sim.seed;
+    let world = World::from_config(&setup.sim)?;
+    let seed = setup.sim.seed;
+    let config = &setup.halo;
     let corners = options.pattern.corners(&world);
     let poses = survey::sample_survey(
         &world,
@@ -120,10 +121,10 @@ pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconRes
         options.fraction,
     );
     let camera = NadirCamera::new(&config.camera)?;
-    let (model, store) = f3dr_model(&config, camera.intrinsics)?;
+    let (model, store) = f3dr_model(&setup, camera.intrinsics)?;
     let mut recon = Reconstructor::new(&config.geometry, model)?;
-    let mut gps = GpsSensor::new(&config.sim.gps, seed ^ 0x6770_7300)?;
-    let mut imu = Imu::new(&config.sim.imu, seed ^ 0x1307);
+    let mut gps = GpsSensor::new(&setup.sim.gps, seed ^ 0x6770_7300)?;
+    let mut imu = Imu::new(&setup.sim.imu, seed ^ 0x1307);
     let mut encoder = options
         .text
         .as_ref()
@@ -132,7 +133,7 @@ pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconRes
                 &world,
                 text.as_ref(),
                 &config.perception,
-                &config.sim.image_encoder,
+                &setup.sim.image_encoder,
                 seed,
             )
         })
@@ -207,7 +208,7 @@ pub fn run_recon(config: &HaloConfig, options: &ReconOptions) -> Result<ReconRes
         write_outputs(dir, &truth, &truth_colors, &aligned, &colors)?;
     }
     let result = ReconResult {
-        world: config.sim.world.clone(),
+        world: setup.sim.world.clone(),
         seed,
         variant: options.variant,
         label: options.variant.label(),

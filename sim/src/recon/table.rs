@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::Arc;
 
-use halo_tasks::config::HaloConfig;
+use crate::config::SimSetup;
 use halo_tasks::perception::TextEncoder;
 
 use super::{ReconOptions, ReconResult, ReconVariant, run_recon};
@@ -46,7 +46,7 @@ const PAPER: [(&str, &str, [f64; 3]); 6] = [
 /// Runs every variant on every world (each world's runs under `out/WORLD/VARIANT/`) and
 /// writes `table1.md` and `table1.json`.
 pub fn run_table1(
-    base: &HaloConfig,
+    base: &SimSetup,
     worlds: &[&str],
     fraction: f32,
     out: &Path,
@@ -56,13 +56,13 @@ pub fn run_table1(
     let mut results = Vec::new();
     for world in worlds {
         for variant in VARIANTS {
-            let mut config = base.clone();
-            config.sim.world = (*world).to_owned();
+            let mut setup = base.clone();
+            setup.sim.world = (*world).to_owned();
             let dir = out
                 .join(world)
                 .join(variant.label().replace([' ', ','], "_"));
             let result = run_recon(
-                &config,
+                &setup,
                 &ReconOptions {
                     variant,
                     pattern: super::SurveyPattern::Lawnmower,

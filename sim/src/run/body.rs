@@ -3,7 +3,9 @@
 //! reaches the mission only as sensor readings, and the scores.
 
 use glam::{Affine3A, DVec3, Vec2};
-use halo_tasks::config::{HaloConfig, MissionConfig};
+use halo_tasks::config::MissionConfig;
+
+use crate::config::SimSetup;
 use halo_tasks::link::{Enu, LocalFrame};
 use halo_tasks::mapping::SemanticMap;
 use halo_tasks::mission::{Termination, termination_for};
@@ -62,19 +64,20 @@ impl std::fmt::Debug for SimBody {
 
 impl SimBody {
     pub fn new(
-        config: &HaloConfig,
+        setup: &SimSetup,
         world: World,
         camera: NadirCamera,
         vehicle: Vehicle,
         geo: LocalFrame,
     ) -> Result<Self, SimError> {
-        let seed = config.sim.seed;
+        let sim = &setup.sim;
+        let seed = sim.seed;
         let odometry = vehicle.odometry();
         Ok(Self {
-            mission: config.mission.clone(),
-            gps: GpsSensor::new(&config.sim.gps, seed ^ 0x6770_7300)?,
-            imu: Imu::new(&config.sim.imu, seed ^ 0x696d_7500),
-            pose: PoseEstimator::new(5.0 * config.sim.gps.horizontal_sigma_m.max(1.0)),
+            mission: setup.halo.mission.clone(),
+            gps: GpsSensor::new(&sim.gps, seed ^ 0x6770_7300)?,
+            imu: Imu::new(&sim.imu, seed ^ 0x696d_7500),
+            pose: PoseEstimator::new(5.0 * sim.gps.horizontal_sigma_m.max(1.0)),
             world,
             camera,
             vehicle,

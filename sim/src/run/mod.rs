@@ -20,7 +20,7 @@ use std::sync::{Arc, Mutex};
 use halo_kernels::GridGeometry;
 use halo_onboard::{Endpoints, GeometrySource, MissionLog, MissionState, Reconstruction};
 use halo_runtime::{DeadlineReport, RealClock, Stopwatch, VirtualScheduler};
-use halo_tasks::config::{GeometrySource as GeometryKind, HaloConfig};
+use halo_tasks::config::GeometrySource as GeometryKind;
 use halo_tasks::geometry::Reconstructor;
 use halo_tasks::link::{FlightLink, GraphRules, WaypointGraph};
 use halo_tasks::mission::MapCore;
@@ -33,6 +33,7 @@ pub use result::{FlightLog, MissionResult, TaskResult, competitive_ratio};
 pub use snapshot::render_snapshot;
 
 use crate::camera::NadirCamera;
+use crate::config::SimSetup;
 use crate::f3dr::f3dr_model;
 use crate::image_encoder::SimImageEncoder;
 use crate::world::World;
@@ -88,15 +89,16 @@ fn grid_of(world: &World, cell_m: f32) -> GridGeometry {
 
 /// The geometry source `mapping.geometry` names.
 fn geometry_source(
-    config: &HaloConfig,
+    setup: &SimSetup,
     camera: &NadirCamera,
 ) -> Result<Box<dyn GeometrySource<SimBody>>, SimError> {
+    let config = &setup.halo;
     Ok(match config.mapping.geometry {
         GeometryKind::Truth => Box::new(endpoints::RenderedDepth {
             intrinsics: camera.intrinsics,
         }),
         GeometryKind::F3dr => {
-            let (model, store) = f3dr_model(config, camera.intrinsics)?;
+            let (model, store) = f3dr_model(setup, camera.intrinsics)?;
             let g = &config.geometry;
             Box::new(endpoints::Learned {
                 reconstruction: Reconstruction::new(
@@ -131,24 +133,25 @@ impl std::fmt::Debug for PreparedMission {
 
 /// Runs the mission `config` describes to its end and returns the scores.
 pub fn run_mission(
-    config: &HaloConfig,
+    setup: &SimSetup,
     text: Arc<dyn TextEncoder>,
     mut options: RunOptions,
 ) -> Result<MissionResult, SimError> {
-    let prepared = prepare_mission(config, text, &mut options)?;
-    simulate(config, prepared, &options)
+    let prepared = prepare_mission(setup, text, &mut options)?;
+    simulate(setup, prepared, &options)
 }
 
 /// Builds the world, the sensors and the vehicle, and wires the mission graph on them.
 pub fn prepare_mission(
-    config: &HaloConfig,
+    setup: &SimSetup,
     text: Arc<dyn TextEncoder>,
     options: &mut RunOptions,
 ) -> Result<PreparedMission, SimError> {
+    let config = &setup.halo;
     let wall = Stopwatch::start();
-    let world = World::from_config(&config.sim)?;
+    let world = World::from_config(&setup.sim)?;
     let camera = NadirCamera::new(&config.camera)?;
-    let start = config
+    let start = setup
         .sim
         .start_xy_m
         .map_or(world.default_start_xy(), |[x, y]| {
@@ -167,19 +170,19 @@ pub fn prepare_mission(
         &world,
         text.as_ref(),
         &config.perception,
-        &config.sim.image_encoder,
-        config.sim.seed,
+        &setup.sim.image_encoder,
+        setup.sim.seed,
     )?;
     let planner_name = core.planner.name().to_owned();
-    let fence = geo::world_fence(config, &world);
-    let geometry_source = geometry_source(config, &camera)?;
+    let fence = geo::world_fence(setup, &world);
+    let geometry_source = geometry_source(setup, &camera)?;
     let camera_frame = camera.new_frame();
     let replay = match &options.save_replay {
-        Some(dir) => Some(replay::start(dir, config, &world)?),
+        Some(dir) => Some(replay::start(dir, setup, &world)?),
         None => None,
     };
     let replay = Arc::new(Mutex::new(replay));
-    let body = SimBody::new(config, world, camera, vehicle, fence.frame)?;
+    let body = SimBody::new(setup, world, camera, vehicle, fence.frame)?;
     let tasks = config
         .mission
         .tasks
@@ -263,10 +266,11 @@ pub fn prepare_mission(
 }
 
 fn simulate(
-    config: &HaloConfig,
+    setup: &SimSetup,
     prepared: PreparedMission,
     options: &RunOptions,
 ) -> Result<MissionResult, SimError> {
+    let config = &setup.halo;
     let PreparedMission {
         built,
         state,
@@ -328,7 +332,7 @@ fn simulate(
     let result = MissionResult {
         mission: options.mission_name.clone(),
         world: body.world.kind().name().to_owned(),
-        seed: config.sim.seed,
+        seed: setup.sim.seed,
         planner: planner_name,
         success: !tasks.is_empty()
             && tasks.len() == config.mission.tasks.len()

@@ -4,11 +4,11 @@
 use std::path::Path;
 
 use halo_onboard::flight::ReplayWriter;
-use halo_tasks::config::HaloConfig;
 use halo_tasks::link::{Enu, LocalFrame, export};
 
 use super::geo::world_fence;
 use crate::camera::Frame;
+use crate::config::SimSetup;
 use crate::world::World;
 use crate::{GpsFix, SimError};
 
@@ -18,10 +18,10 @@ pub struct SequenceWriter {
     frame: LocalFrame,
 }
 
-pub fn start(dir: &Path, config: &HaloConfig, world: &World) -> Result<SequenceWriter, SimError> {
+pub fn start(dir: &Path, setup: &SimSetup, world: &World) -> Result<SequenceWriter, SimError> {
     let writer = ReplayWriter::create(dir)?;
-    let fence = world_fence(config, world);
-    let plan = export::plan_json(&fence, &[], config.vehicle.altitude_m);
+    let fence = world_fence(setup, world);
+    let plan = export::plan_json(&fence, &[], setup.halo.vehicle.altitude_m);
     crate::export::write_json(&dir.join("area.plan"), &plan)?;
     Ok(SequenceWriter {
         writer,

@@ -149,7 +149,7 @@ impl World {
     }
 
     /// The world that `sim.world` and `sim.seed` name.
-    pub fn from_config(config: &halo_tasks::config::SimConfig) -> Result<World, SimError> {
+    pub fn from_config(config: &crate::config::SimConfig) -> Result<World, SimError> {
         Self::generate_named(&config.world, config.seed)
     }
 

@@ -123,13 +123,12 @@ mod tests {
     }
 
     #[test]
-    fn geometry_and_simulated_network_values_are_checked_by_key() {
+    fn geometry_values_are_checked_by_key() {
         let found = keys(
             "[geometry]\nfirst_batch_frames = 3\noverlap_frames = 3\n\
              confidence_drop_percentile = 120\nmodelled_latency_ms = -1\n\
              [geometry.icp]\nstages_m = []\n[geometry.pose_graph]\ngps_vertical_sigma_m = 0\n\
-             [geometry.loop_closure]\nmax_descriptor_distance = 3\n\
-             [sim.f3dr]\nrotation_sigma_deg = nan\noutlier_fraction = 2\n",
+             [geometry.loop_closure]\nmax_descriptor_distance = 3\n",
         );
         for key in [
             "geometry.overlap_frames",
@@ -138,8 +137,6 @@ mod tests {
             "geometry.icp.stages_m",
             "geometry.pose_graph.gps_vertical_sigma_m",
             "geometry.loop_closure.max_descriptor_distance",
-            "sim.f3dr.rotation_sigma_deg",
-            "sim.f3dr.outlier_fraction",
         ] {
             assert!(found.iter().any(|k| k == key), "{key} not in {found:?}");
         }

@@ -1,6 +1,9 @@
 //! Layering TOML documents over the defaults, with each problem traced to its file.
 
 use std::path::Path;
+use std::sync::Arc;
+
+use serde::de::DeserializeOwned;
 
 use super::HaloConfig;
 use super::check::{Checker, Validate};
@@ -42,7 +45,7 @@ impl LayerStack {
         };
         // Each layer must make sense on its own, so unknown keys and wrong types are
         // reported against the file that wrote them.
-        if let Err(problem) = deserialize(label, toml::Value::Table(table.clone())) {
+        if let Err(problem) = deserialize::<HaloConfig>(label, "", table.clone()) {
             self.problems.push(problem);
             return;
         }
@@ -59,12 +62,66 @@ impl LayerStack {
         for (_, table) in &self.layers {
             merge(&mut merged, table);
         }
-        let config =
-            deserialize("<merged>", toml::Value::Table(merged)).map_err(|problem| ConfigError {
+        let layers = Layers(self.layers.into());
+        let mut config: HaloConfig =
+            deserialize("<merged>", "", merged).map_err(|problem| ConfigError {
                 problems: vec![problem],
             })?;
+        layers.check("", &config)?;
+        config.layers = layers;
+        Ok(config)
+    }
+}
+
+/// The documents a config was layered from, kept so that a section parsed later (the
+/// simulator's `[sim]`, which halo-tasks carries unparsed) can still blame each problem on
+/// the file that set it.
+#[derive(Debug, Clone, Default)]
+pub struct Layers(Arc<[(String, toml::Table)]>);
+
+/// Where a value came from is not part of the value: two configs that say the same are equal
+/// whichever files said it.
+impl PartialEq for Layers {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl Layers {
+    /// `merged` (the section at `key`, all layers merged) as a `T`, checked; each layer's own
+    /// part is first read on its own, so an unknown key names the file that wrote it.
+    pub fn parse_section<T: DeserializeOwned + Validate>(
+        &self,
+        key: &str,
+        merged: &toml::Table,
+    ) -> Result<T, ConfigError> {
+        let problems: Vec<ConfigProblem> = self
+            .0
+            .iter()
+            .filter_map(|(label, table)| match table.get(key) {
+                Some(toml::Value::Table(own)) => deserialize::<T>(label, key, own.clone()).err(),
+                _ => None,
+            })
+            .collect();
+        if !problems.is_empty() {
+            return Err(ConfigError { problems });
+        }
+        let section: T =
+            deserialize("<merged>", key, merged.clone()).map_err(|problem| ConfigError {
+                problems: vec![problem],
+            })?;
+        self.check(key, &section)?;
+        Ok(section)
+    }
+
+    /// Runs the section's checks under `key` and blames each problem on its layer.
+    fn check(&self, key: &str, section: &dyn Validate) -> Result<(), ConfigError> {
         let mut check = Checker::default();
-        config.validate(&mut check);
+        if key.is_empty() {
+            section.validate(&mut check);
+        } else {
+            check.section(key, section);
+        }
         let problems: Vec<ConfigProblem> = check
             .into_problems()
             .into_iter()
@@ -75,7 +132,7 @@ impl LayerStack {
             })
             .collect();
         if problems.is_empty() {
-            Ok(config)
+            Ok(())
         } else {
             Err(ConfigError { problems })
         }
@@ -84,7 +141,7 @@ impl LayerStack {
     /// The last layer that set `key` (or a table above it), else the defaults.
     fn origin_of(&self, key: &str) -> &str {
         let segments = key_segments(key);
-        self.layers
+        self.0
             .iter()
             .rev()
             .find(|(_, table)| sets(table, &segments))
@@ -122,13 +179,23 @@ fn merge(into: &mut toml::Table, from: &toml::Table) {
     }
 }
 
-fn deserialize(label: &str, value: toml::Value) -> Result<HaloConfig, ConfigProblem> {
-    serde_path_to_error::deserialize(value).map_err(|e| {
+/// `table` as a `T`; `prefix` is the dotted key the table sits at, for the problem's key.
+fn deserialize<T: DeserializeOwned>(
+    label: &str,
+    prefix: &str,
+    table: toml::Table,
+) -> Result<T, ConfigProblem> {
+    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let path = e.path().to_string();
         let message = with_suggestion(&e.inner().to_string());
+        let key = match (prefix.is_empty(), path == ".") {
+            (_, true) => prefix.to_owned(),
+            (true, false) => path,
+            (false, false) => format!("{prefix}.{path}"),
+        };
         ConfigProblem {
             file: label.to_owned(),
-            key: if path == "." { String::new() } else { path },
+            key,
             message,
         }
     })
@@ -248,15 +315,12 @@ mod tests {
         assert!(found[0].message.contains("`dev`"), "{found:?}");
         let found = problems(&[(
             "b.toml",
-            "[sim.gps]\nbias_m = [8.0, nan, 0.0]\n[sim.imu]\nvelocity_sigma_mps = -0.1\n\
-             [geometry.pose_graph]\nanchor_rotation_sigma_with_gps_rad = 0.0\n\
+            "[geometry.pose_graph]\nanchor_rotation_sigma_with_gps_rad = 0.0\n\
              anchor_translation_sigma_with_gps_m = inf\n\
              [link]\nmax_vehicle_distance_m = -1.0\n",
         )]);
         let keys: Vec<&str> = found.iter().map(|p| p.key.as_str()).collect();
         for key in [
-            "sim.gps.bias_m",
-            "sim.imu.velocity_sigma_mps",
             "geometry.pose_graph.anchor_rotation_sigma_with_gps_rad",
             "geometry.pose_graph.anchor_translation_sigma_with_gps_m",
             "link.max_vehicle_distance_m",

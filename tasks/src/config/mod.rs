@@ -19,11 +19,10 @@ mod perception;
 mod planner;
 mod recorder;
 mod runtime;
-mod sim;
-mod sim_f3dr;
 
 use std::path::Path;
 
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 pub use accelerator::Accelerator;
@@ -40,8 +39,6 @@ pub use perception::{PerceptionConfig, RelevancyConfig, TextEncoderConfig};
 pub use planner::{PLANNERS, PlannerConfig};
 pub use recorder::RecorderConfig;
 pub use runtime::{DemoConfig, DemoTask, RuntimeSection, SystemQueues, SystemTasks};
-pub use sim::{GpsNoiseConfig, ImuNoiseConfig, SimConfig, SimImageEncoderConfig, WORLDS};
-pub use sim_f3dr::{SimConfidenceSource, SimF3drConfig};
 
 use crate::ConfigError;
 
@@ -57,9 +54,16 @@ pub struct HaloConfig {
     pub geometry: GeometryConfig,
     pub planner: PlannerConfig,
     pub mission: MissionConfig,
-    pub sim: SimConfig,
     pub link: LinkConfig,
     pub recorder: RecorderConfig,
+    /// The simulator's own section, carried unparsed: its schema lives with the simulator
+    /// (`halo_sim::config`), which reads it with [`HaloConfig::parse_section`]. Nothing that
+    /// flies reads it.
+    #[serde(skip_serializing_if = "toml::Table::is_empty")]
+    pub sim: toml::Table,
+    /// The files this config was layered from, for blaming problems in `sim` on one of them.
+    #[serde(skip)]
+    pub layers: layers::Layers,
 }
 
 pub use vehicle::VehicleConfig;
@@ -75,7 +79,6 @@ impl Validate for HaloConfig {
         check.section("geometry", &self.geometry);
         check.section("planner", &self.planner);
         check.section("mission", &self.mission);
-        check.section("sim", &self.sim);
         check.section("link", &self.link);
         check.section("recorder", &self.recorder);
         if self.link.max_altitude_m < self.vehicle.altitude_m
@@ -93,6 +96,16 @@ impl Validate for HaloConfig {
 }
 
 impl HaloConfig {
+    /// `table`, the section at `key` of this config (e.g. `("sim", &config.sim)`), as a `T`,
+    /// checked: each problem names the file and dotted key, as for halo's own sections.
+    pub fn parse_section<T: DeserializeOwned + Validate>(
+        &self,
+        key: &str,
+        table: &toml::Table,
+    ) -> Result<T, ConfigError> {
+        self.layers.parse_section(key, table)
+    }
+
     /// The defaults layered with each file in order (later files win), checked.
     pub fn load(files: &[impl AsRef<Path>]) -> Result<Self, ConfigError> {
         let mut stack = layers::LayerStack::default();

@@ -1,6 +1,6 @@
 use serde::{Deserialize, Serialize};
 
-use super::check::{Checker, Validate};
+use halo_tasks::config::{Checker, Validate};
 
 /// Where the simulated network's per-pixel confidence comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -241,7 +241,7 @@ impl Validate for SimF3drConfig {
 
 #[cfg(test)]
 mod tests {
-    use crate::config::HaloConfig;
+    use crate::config::SimSetup;
 
     #[test]
     fn the_new_error_source_keys_are_checked_by_name() {
@@ -250,7 +250,7 @@ mod tests {
                      min_shared_view = 2\nfailure_rotation_deg = 200\n\
                      failure_translation_per_depth = -1\nflat_noise_gain = 11\n\
                      confidence_texture_grey = 0\nedge_confidence = 1.5\n";
-        let found = match HaloConfig::from_layers(&[("f.toml", layer)]) {
+        let found = match SimSetup::from_layers(&[("f.toml", layer)]) {
             Ok(_) => Vec::new(),
             Err(e) => e.problems,
         };
@@ -272,8 +272,8 @@ mod tests {
         assert_eq!(found.len(), 10, "{found:?}");
         assert!(found.iter().all(|p| p.file == "f.toml"), "{found:?}");
         let unknown = "[sim.f3dr]\nconfidence_source = \"truth\"\n";
-        assert!(HaloConfig::from_layers(&[("g.toml", unknown)]).is_err());
+        assert!(SimSetup::from_layers(&[("g.toml", unknown)]).is_err());
         let oracle = "[sim.f3dr]\nconfidence_source = \"oracle_error\"\n";
-        assert!(HaloConfig::from_layers(&[("h.toml", oracle)]).is_ok());
+        assert!(SimSetup::from_layers(&[("h.toml", oracle)]).is_ok());
     }
 }

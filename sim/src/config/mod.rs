@@ -1,7 +1,15 @@
+//! The simulator's schema, the `[sim]` section of a halo config: which world, its seed, and
+//! how the sensors and the simulated networks err. halo-tasks carries the section unparsed
+//! (nothing that flies reads it); [`SimSetup`] parses and checks it beside halo's own.
+
+mod f3dr;
+mod setup;
+
+use halo_tasks::config::{Checker, Validate};
 use serde::{Deserialize, Serialize};
 
-use super::check::{Checker, Validate};
-use super::sim_f3dr::SimF3drConfig;
+pub use f3dr::{SimConfidenceSource, SimF3drConfig};
+pub use setup::SimSetup;
 
 /// The simulator: which world, its seed, and how the sensors err.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -195,7 +203,7 @@ impl Validate for SimImageEncoderConfig {
 
 #[cfg(test)]
 mod tests {
-    use crate::config::HaloConfig;
+    use super::SimSetup;
 
     #[test]
     fn an_origin_off_the_globe_is_refused_by_key() {
@@ -205,7 +213,7 @@ mod tests {
             "[40.0, -75.0, nan]",
         ] {
             let toml = format!("[sim]\norigin_wgs84 = {origin}\n");
-            let Err(e) = HaloConfig::from_layers(&[("o.toml", &toml)]) else {
+            let Err(e) = SimSetup::from_layers(&[("o.toml", &toml)]) else {
                 panic!("{origin} accepted");
             };
             assert_eq!(e.problems.len(), 1, "{origin}: {:?}", e.problems);
@@ -217,7 +225,7 @@ mod tests {
             assert!(p.message.contains("latitude within"), "{}", p.message);
         }
         let ok =
-            HaloConfig::from_layers(&[("o.toml", "[sim]\norigin_wgs84 = [39.95, -75.19, 10.0]\n")]);
+            SimSetup::from_layers(&[("o.toml", "[sim]\norigin_wgs84 = [39.95, -75.19, 10.0]\n")]);
         assert!(ok.is_ok(), "{ok:?}");
     }
 }
