@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    cli::abort_on_panic::install();
     let quieted = cli::vulkan_env::quiet_device_select();
     let args = cli::Cli::parse();
     // Hundreds of runs: their per-task log lines would bury the progress; -v brings them back.

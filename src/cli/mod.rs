@@ -1,5 +1,6 @@
 //! Subcommands and their arguments.
 
+pub mod abort_on_panic;
 mod config_cmd;
 mod experiment_cmd;
 mod fly_cmd;

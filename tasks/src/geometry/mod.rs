@@ -13,6 +13,7 @@ pub mod cloud;
 mod factrs_glue;
 mod frames;
 mod gps_gate;
+mod guarded_solver;
 pub mod icp;
 mod loop_closure;
 mod pose_graph;

@@ -17,7 +17,6 @@
 //! the rest of HALO does not depend on the solver crate.
 
 use std::cell::{Cell, RefCell};
-use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::rc::Rc;
 
 use factrs::containers::Values;
@@ -28,6 +27,7 @@ use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use super::factrs_glue::{FactorSpec, X, build_graph, build_values, isometry_from_se3};
 use super::gps_gate::{GpsDecision, GpsFix, GpsGate};
+use super::guarded_solver::GuardedCholesky;
 use super::pose_graph_params::check_sigmas;
 pub use super::pose_graph_params::{PoseGraphParams, Sigmas6};
 use crate::{Error, GeometryError};
@@ -330,27 +330,26 @@ impl PoseGraph {
         // `FailedToStep`, so an observer records both.
         let tracker = StepTracker::default();
         lm.add_observer(tracker.clone());
-        // factrs panics (expect) if Cholesky fails; turn that into an Err so
-        // bad geometry cannot take the mapping process down.
-        let outcome = catch_unwind(AssertUnwindSafe(|| lm.optimize(start.clone())));
+        // factrs's own Cholesky panics on a failed factorisation, and the release build
+        // aborts on panic: this one hands LM a zero step instead and says why, so bad
+        // geometry becomes an error here rather than the end of the flight process.
+        let cholesky = GuardedCholesky::default();
+        let failure = std::rc::Rc::clone(&cholesky.failure);
+        lm.set_solver(cholesky);
+        let outcome = lm.optimize(start.clone());
+        if let Some(why) = failure.borrow_mut().take() {
+            return Err(solver(why));
+        }
 
         let (values, termination) = match outcome {
-            Ok(Ok(values)) => (values, Termination::Converged),
-            Ok(Err(OptError::MaxIterations(values))) => (values, Termination::MaxIterations),
-            Ok(Err(OptError::FailedToStep)) => match tracker.last.take() {
+            Ok(values) => (values, Termination::Converged),
+            Err(OptError::MaxIterations(values)) => (values, Termination::MaxIterations),
+            Err(OptError::FailedToStep) => match tracker.last.take() {
                 Some(values) => (values, Termination::Stalled),
                 None => (start, Termination::Stalled),
             },
-            Ok(Err(OptError::InvalidSystem)) => {
+            Err(OptError::InvalidSystem) => {
                 return Err(solver("invalid linear system".into()));
-            }
-            Err(panic) => {
-                let why = panic
-                    .downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| panic.downcast_ref::<String>().cloned())
-                    .unwrap_or_else(|| "unknown panic".into());
-                return Err(solver(why));
             }
         };
         let final_cost = lm.graph().error(&values);

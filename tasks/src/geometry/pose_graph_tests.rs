@@ -624,3 +624,38 @@ fn with_gps_priors_gps_alone_fixes_the_position_gauge() {
         assert!(a.rotation.angle_to(&b.rotation) < 1e-5);
     }
 }
+
+#[test]
+fn a_system_the_factorisation_cannot_take_is_an_error_not_a_panic() {
+    // Sigmas that pass the checks but whose information overflows: with the start a hair off
+    // the measurement the cost is finite while the normal equations hold infinities, and
+    // their Cholesky factorisation fails (factrs's own solver panics there; the release
+    // build aborts on panic). It must come back as an error, the estimates as they were.
+    for tiny in [1e-155, 1e-160] {
+        let params = PoseGraphParams {
+            f3dr_sigma: [tiny; 6],
+            ..PoseGraphParams::default()
+        };
+        let mut graph = PoseGraph::new(params).unwrap();
+        let a = graph.add_node(Isometry3::identity()).unwrap();
+        let start = Isometry3::translation(10.0 + 1e-12, 0.0, 0.0);
+        let b = graph.add_node(start).unwrap();
+        graph
+            .add_between(
+                a,
+                b,
+                Isometry3::translation(10.0, 0.0, 0.0),
+                BetweenKind::F3dr,
+            )
+            .unwrap();
+        let e = match graph.optimize() {
+            Err(crate::Error::Geometry(e)) => e,
+            other => panic!("sigma {tiny}: expected a geometry error, got {other:?}"),
+        };
+        assert!(
+            matches!(&e, GeometryError::Solver { reason } if reason.contains("not positive definite")),
+            "{tiny}: {e}"
+        );
+        assert_eq!(graph.world_from_submap(b).unwrap(), start);
+    }
+}
