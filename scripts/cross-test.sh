@@ -84,11 +84,14 @@ skip=(
     # bias; the cost model's and the pose estimator's unit tests run under qemu.
     --skip jobs_are_charged_by_the_cost_model_and_late_ones_are_misses
     --skip a_gps_bias_moves_what_the_planner_sees_but_not_the_scores
+    # `halo models fetch` from the package index, then a 20 s mission through the CLI from
+    # another folder: the same Rust on both targets, and the mission minutes long emulated.
+    --skip after_fetch_halo_sim_runs_from_any_folder
 )
 
 # Integration-test binaries every one of whose tests is skipped above are not built at all
-# (recon: three `halo recon` surveys; experiment: the table2 CLI run).
-not_built=(recon experiment)
+# (recon: three `halo recon` surveys; experiment: the table2 CLI run; models: the fetch).
+not_built=(recon experiment models)
 
 # cargo's target selection: every library, binary and test binary but those above.
 targets() {

@@ -6,6 +6,7 @@ mod experiment_cmd;
 mod fly_cmd;
 pub mod logging;
 mod missions;
+mod models_cmd;
 mod recon_cmd;
 mod runtime_cmd;
 mod sim_cmd;
@@ -50,6 +51,9 @@ pub enum Command {
     /// The paper's experiments over every planner (`halo experiment table2`).
     #[command(subcommand)]
     Experiment(experiment_cmd::ExperimentCommand),
+    /// The default models: fetch them into halo's data directory, list or verify them.
+    #[command(subcommand)]
+    Models(models_cmd::ModelsCommand),
 }
 
 #[derive(Debug, Subcommand)]
@@ -93,5 +97,6 @@ pub fn run(command: Command) -> anyhow::Result<ExitCode> {
         Command::Recon(args) => recon_cmd::run(&args),
         Command::Fly(args) => fly_cmd::run(&args),
         Command::Experiment(command) => experiment_cmd::run(&command),
+        Command::Models(command) => models_cmd::run(&command),
     }
 }

@@ -35,7 +35,10 @@ pub use link::{CommandMode, FailsafeAction, LinkConfig, SigningConfig};
 pub use loop_closure::LoopClosureConfig;
 pub use mapping::{FeatureStorage, FrontierConfig, GeometrySource, KernelBackend, MappingConfig};
 pub use mission::{MissionConfig, TaskConfig, TerminationKind};
-pub use perception::{PerceptionConfig, RelevancyConfig, TextEncoderConfig};
+pub use perception::{
+    MINILM_MODEL_SHA256, MINILM_TOKENIZER_SHA256, PerceptionConfig, RelevancyConfig,
+    TextEncoderConfig,
+};
 pub use planner::{PLANNERS, PlannerConfig};
 pub use recorder::RecorderConfig;
 pub use runtime::{DemoConfig, DemoTask, RuntimeSection, SystemQueues, SystemTasks};

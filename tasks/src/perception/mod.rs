@@ -10,6 +10,7 @@
 
 #[cfg(feature = "tract")]
 mod cache;
+pub mod catalogue;
 mod depth_pose;
 mod descriptor;
 #[cfg(any(test, feature = "fixtures"))]
@@ -42,7 +43,9 @@ pub use image::{ImageEncoder, PatchFeatures, RgbImage};
 #[cfg(feature = "tract")]
 pub use minilm::MiniLmEncoder;
 #[cfg(feature = "tract")]
-pub use model_file::{FETCH_HINT, check_model_file, sha256_file};
+pub use model_file::{
+    FETCH_HINT, ModelFile, candidates, check_model_file, data_dir, locate, sha256_file,
+};
 pub use text::{TextEncoder, cosine, l2_normalize};
 #[cfg(feature = "tract")]
 pub use tract_f3dr::TractF3dr;

@@ -95,8 +95,8 @@ fn images_input_rank(proto: &ModelProto, config: &TractF3drConfig) -> Result<usi
 
 impl TractF3dr {
     pub fn load(config: &TractF3drConfig) -> Result<Self, Error> {
-        let path: &Path = &config.model;
-        check_model_file(path, config.model_sha256.as_deref())?;
+        let found = check_model_file(&config.model, config.model_sha256.as_deref())?;
+        let path: &Path = &found.path;
         // Exports name their frame axis in the output shapes too; the shapes that matter are
         // inferred from the input fact set per batch size.
         let onnx = tract_onnx::onnx().with_ignore_output_shapes(true);

@@ -50,8 +50,8 @@ impl std::fmt::Debug for TractImageEncoder {
 
 impl TractImageEncoder {
     pub fn load(options: &TractImageEncoderOptions) -> Result<Self, Error> {
-        let path: &Path = &options.model;
-        check_model_file(path, options.model_sha256.as_deref())?;
+        let found = check_model_file(&options.model, options.model_sha256.as_deref())?;
+        let path: &Path = &found.path;
         let model_err = |e: TractError| Error::Model {
             path: path.to_owned(),
             reason: format!("{e:#}"),

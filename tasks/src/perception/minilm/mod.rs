@@ -51,9 +51,10 @@ impl MiniLmEncoder {
     /// when the config gives one). A missing or corrupt file is an [`Error::Model`] that names
     /// the path and says to run `scripts/fetch-models.sh`.
     pub fn load(config: &TextEncoderConfig) -> Result<Self, Error> {
-        let model_path = config.model.as_path();
-        let model_sha = check_model_file(model_path, config.model_sha256.as_deref())?;
-        check_model_file(&config.tokenizer, config.tokenizer_sha256.as_deref())?;
+        let model = check_model_file(&config.model, config.model_sha256.as_deref())?;
+        let tokenizer = check_model_file(&config.tokenizer, config.tokenizer_sha256.as_deref())?;
+        let model_path = model.path.as_path();
+        let model_sha = model.sha256.as_str();
         let model_err = |e: TractError| Error::Model {
             path: model_path.to_owned(),
             reason: format!("{e:#}"),
@@ -108,8 +109,9 @@ impl MiniLmEncoder {
         let prepared = prepare(typed, config.accelerator, &model_path.display().to_string())
             .map_err(model_err)?;
 
-        let mut tokenizer = Tokenizer::from_file(&config.tokenizer).map_err(|e| Error::Model {
-            path: config.tokenizer.clone(),
+        let tokenizer_path = tokenizer.path;
+        let mut tokenizer = Tokenizer::from_file(&tokenizer_path).map_err(|e| Error::Model {
+            path: tokenizer_path.clone(),
             reason: e.to_string(),
         })?;
         tokenizer.with_padding(None);
@@ -119,12 +121,20 @@ impl MiniLmEncoder {
                 ..TruncationParams::default()
             }))
             .map_err(|e| Error::Model {
-                path: config.tokenizer.clone(),
+                path: tokenizer_path.clone(),
                 reason: e.to_string(),
             })?;
 
         let model_id = format!("minilm-{}", &model_sha[..16]);
-        let cache = EmbeddingCache::new(&config.cache_dir, &model_id, dim);
+        // A model found under the data directory (halo run away from a checkout) keeps its
+        // relative cache there too, not in whatever folder halo was started from.
+        let cache_dir = match super::model_file::data_dir() {
+            Some(data) if config.cache_dir.is_relative() && model.path != config.model => {
+                data.join(&config.cache_dir)
+            }
+            _ => config.cache_dir.clone(),
+        };
+        let cache = EmbeddingCache::new(&cache_dir, &model_id, dim);
         Ok(Self {
             plan: prepared.plan,
             runtime: prepared.runtime,
