@@ -50,6 +50,8 @@ def main():
         "item_sends": {},
         "dropped_request": None,
         "mission_acked": False,
+        # Seconds from halo's MISSION_COUNT to this side's MISSION_ACK (the last upload).
+        "upload_s": None,
         "repositions": [],
         "mission_current": [],
         "failsafe": [],
@@ -63,6 +65,7 @@ def main():
     silence_until = None
     silence_started = False
     dropped = False
+    count_at = None
 
     halo = [0, 0]
 
@@ -104,6 +107,7 @@ def main():
             report["heartbeats_from_halo"] += 1
         elif kind == "MISSION_COUNT":
             report["mission_count"] = msg.count
+            count_at = now
             send_request(0)
         elif kind == "MISSION_ITEM_INT":
             seq = msg.seq
@@ -120,6 +124,8 @@ def main():
             else:
                 conn.mav.mission_ack_send(halo[0], halo[1], mav.MAV_MISSION_ACCEPTED)
                 report["mission_acked"] = True
+                if count_at is not None:
+                    report["upload_s"] = time.monotonic() - count_at
         elif kind == "COMMAND_INT" and msg.command == mav.MAV_CMD_DO_REPOSITION:
             if msg.x == 2**31 - 1 and msg.y == 2**31 - 1:
                 report["failsafe"].append(

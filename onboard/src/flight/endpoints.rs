@@ -185,7 +185,7 @@ impl Vehicle<FlightBody> for FlightVehicle {
             let link = link
                 .lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner);
-            if let Some(p) = link.link().last_position() {
+            if let Some(p) = link.last_position() {
                 let at = Geodetic {
                     lat_deg: p.lat_deg,
                     lon_deg: p.lon_deg,

@@ -6,8 +6,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use halo_runtime::{
-    JobContext, Queue, QueueSpec, RealClock, RuntimeError, TaskGraph, TaskSpec, TaskTiming,
-    Trigger, ms_to_ns,
+    JobContext, Queue, QueueSpec, RuntimeError, TaskGraph, TaskSpec, TaskTiming, Trigger, ms_to_ns,
 };
 use halo_tasks::config::HaloConfig;
 use halo_tasks::mission::{CostModel, CostedTask, Work};
@@ -387,10 +386,10 @@ pub fn build<P: Platform>(
             });
         })?;
     }
-    // link: the next hop of the route to the autopilot, on the wall clock its timeouts need.
+    // link: the next hop of the route to the autopilot (its own I/O thread talks to it, on
+    // the wall clock its timeouts need).
     if let Some(link) = link {
         let shared = shared.clone();
-        let wall = RealClock::new();
         graph.periodic(wiring.spec("link")?, move |ctx: &mut JobContext<'_>| {
             // The state first, then the link, as the vehicle task takes them.
             guarded(&shared, CostedTask::Link, ctx, |s, _| {
@@ -399,7 +398,7 @@ pub fn build<P: Platform>(
                     return Ok(());
                 };
                 let target = s.route.first().map(|p| p.map(f64::from));
-                link.step(&wall, here.map(f64::from), target)?;
+                link.step(here.map(f64::from), target)?;
                 Ok(())
             });
         })?;

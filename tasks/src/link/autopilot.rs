@@ -107,6 +107,9 @@ pub struct LinkStats {
     pub commands_resent: u64,
     pub failsafe_commands_sent: u64,
     pub uploads_done: u64,
+    /// Milliseconds from MISSION_COUNT to the autopilot's MISSION_ACK, of the last upload
+    /// that finished.
+    pub last_upload_ms: Option<u64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -128,6 +131,7 @@ struct PendingCommand {
 struct Upload {
     machine: MissionUpload,
     items: Vec<Admitted>,
+    started_ns: u64,
 }
 
 #[derive(Debug)]
@@ -286,8 +290,12 @@ impl AutopilotLink {
         let mut machine =
             MissionUpload::new(count, self.settings.retry_timeout_ns, self.settings.retries);
         let step = machine.start(now_ns);
-        self.upload = Some(Upload { machine, items });
-        self.upload_step(step);
+        self.upload = Some(Upload {
+            machine,
+            items,
+            started_ns: now_ns,
+        });
+        self.upload_step(step, now_ns);
         Ok(())
     }
 
@@ -461,11 +469,11 @@ impl AutopilotLink {
     fn poll_upload(&mut self, now_ns: u64) {
         if let Some(upload) = &mut self.upload {
             let step = upload.machine.poll(now_ns);
-            self.upload_step(step);
+            self.upload_step(step, now_ns);
         }
     }
 
-    fn upload_step(&mut self, step: UploadStep) {
+    fn upload_step(&mut self, step: UploadStep, now_ns: u64) {
         let Some(upload) = &self.upload else {
             return;
         };
@@ -498,6 +506,8 @@ impl AutopilotLink {
                 }));
             }
             UploadStep::Done => {
+                self.stats.last_upload_ms =
+                    Some(now_ns.saturating_sub(upload.started_ns) / 1_000_000);
                 self.upload = None;
                 self.stats.uploads_done += 1;
                 self.events.push(LinkEvent::UploadDone);
@@ -535,7 +545,7 @@ impl AutopilotLink {
                 if let Some(upload) = &mut self.upload {
                     let accepted = mavtype == MavMissionResult::MAV_MISSION_ACCEPTED;
                     let step = upload.machine.on_ack(accepted, &format!("{mavtype:?}"));
-                    self.upload_step(step);
+                    self.upload_step(step, now_ns);
                 }
             }
             MavMessage::COMMAND_ACK(ack) => self.on_command_ack(&ack),
@@ -590,7 +600,7 @@ impl AutopilotLink {
     fn on_request(&mut self, seq: u16, now_ns: u64) {
         if let Some(upload) = &mut self.upload {
             let step = upload.machine.on_request(seq, now_ns);
-            self.upload_step(step);
+            self.upload_step(step, now_ns);
         }
     }
 

@@ -3,17 +3,14 @@
 //! it is refused and counted), and the link sends it when the previous hop is settled. The
 //! same object drives `halo sim --mavlink` and `halo fly`.
 
-use std::time::Duration;
-
-use halo_runtime::Clock;
 use serde::Serialize;
 
-use super::autopilot::{AutopilotLink, Hop, LinkEvent, LinkSettings, LinkStats};
-use super::driver::LinkDriver;
+use super::autopilot::{AutopilotLink, Hop, LinkEvent, LinkSettings, LinkStats, ReportedPosition};
 use super::fence::{Fence, Guard, GuardCounts, VehicleHold, Violation};
 use super::geodesy::{Enu, Geodetic};
 use super::graph::WaypointGraph;
 use super::health::LinkState;
+use super::io_thread::LinkIo;
 use super::wire::transport::Endpoint;
 use super::wire::{InboundCounts, Signer, SigningKey};
 use crate::config::{CommandMode, LinkConfig};
@@ -47,7 +44,7 @@ pub struct HoldCounts {
 }
 
 pub struct FlightLink {
-    driver: LinkDriver,
+    io: LinkIo,
     guard: Guard,
     graph: WaypointGraph,
     mode: CommandMode,
@@ -106,7 +103,7 @@ impl FlightLink {
         let transport = Endpoint::parse(url)?.open()?;
         let link = AutopilotLink::new(LinkSettings::from_config(config, signer));
         Ok(Self {
-            driver: LinkDriver::new(link, transport),
+            io: LinkIo::spawn(link, transport)?,
             guard: Guard::new(fence),
             graph,
             mode: config.mode,
@@ -124,8 +121,9 @@ impl FlightLink {
         })
     }
 
-    pub fn link(&self) -> &AutopilotLink {
-        self.driver.link()
+    /// Where the autopilot last said the vehicle is.
+    pub fn last_position(&self) -> Option<ReportedPosition> {
+        self.io.link().last_position()
     }
 
     fn at(&self, xy: [f64; 2]) -> Enu {
@@ -138,7 +136,7 @@ impl FlightLink {
 
     /// Where the autopilot says the vehicle is, horizontally, in the plan's frame.
     fn reported_xy(&self) -> Option<[f64; 2]> {
-        let p = self.link().last_position()?;
+        let p = self.last_position()?;
         let frame = &self.guard.fence().frame;
         let at = frame.to_enu(&Geodetic {
             lat_deg: p.lat_deg,
@@ -186,17 +184,19 @@ impl FlightLink {
         }
     }
 
-    /// One link job: bytes in and out, the mission upload once the autopilot is there, and
-    /// a hop towards `target_xy` (ENU metres) from `here_xy` when one is due, only while the
-    /// autopilot reports the vehicle inside the fence, along a path the guard admits.
+    /// One link job: what the link's I/O thread heard, the mission upload once the
+    /// autopilot is there, and a hop towards `target_xy` (ENU metres) from `here_xy` when one
+    /// is due, only while the autopilot reports the vehicle inside the fence, along a path
+    /// the guard admits. The I/O thread sends what this queues.
     pub fn step(
         &mut self,
-        clock: &dyn Clock,
         here_xy: [f64; 2],
         target_xy: Option<[f64; 2]>,
     ) -> Result<Vec<LinkEvent>, Error> {
-        self.driver.step(clock, Duration::ZERO)?;
-        let mut events = self.driver.link_mut().take_events();
+        if let Some(e) = self.io.take_failure() {
+            return Err(e);
+        }
+        let mut events = self.io.link().take_events();
         for event in &events {
             match event {
                 LinkEvent::UploadDone => self.uploaded = true,
@@ -213,20 +213,23 @@ impl FlightLink {
                 _ => {}
             }
         }
-        let now_ns = clock.now_ns();
+        let now_ns = self.io.now_ns();
         if self.mode == CommandMode::Mission && !self.upload_started {
-            if self.link().autopilot().is_none() {
+            if self.io.link().autopilot().is_none() {
                 return Ok(events);
             }
             let items = self.mission_items()?;
-            self.driver.link_mut().upload_mission(items, now_ns)?;
+            self.io.link().upload_mission(items, now_ns)?;
             self.upload_started = true;
         }
         let ready = self.mode == CommandMode::Reposition || self.uploaded;
+        let free = {
+            let link = self.io.link();
+            link.state() == LinkState::Healthy && !link.command_in_flight()
+        };
         if let Some(target) = target_xy
             && ready
-            && self.link().state() == LinkState::Healthy
-            && !self.link().command_in_flight()
+            && free
             && let Some(vehicle) = self.vehicle_clear(&mut events)
         {
             self.hop_towards(here_xy, vehicle, target, now_ns);
@@ -294,7 +297,7 @@ impl FlightLink {
             CommandMode::Reposition => None,
         };
         self.hops_planned += 1;
-        match self.driver.link_mut().go_to(
+        match self.io.link().go_to(
             Hop {
                 position,
                 mission_seq,
@@ -307,7 +310,7 @@ impl FlightLink {
     }
 
     pub fn report(&self) -> FlightLinkReport {
-        let link = self.link();
+        let link = self.io.link();
         FlightLinkReport {
             url: self.url.clone(),
             mode: format!("{:?}", self.mode).to_lowercase(),

@@ -14,6 +14,8 @@ pub mod geodesy;
 pub mod graph;
 #[cfg(feature = "autopilot")]
 pub mod health;
+#[cfg(feature = "autopilot")]
+mod io_thread;
 pub mod plan;
 #[cfg(feature = "autopilot")]
 pub mod upload;
