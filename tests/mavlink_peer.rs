@@ -767,6 +767,7 @@ fn fly_replays_a_recorded_sequence_against_the_peer() {
         "{r}"
     );
     assert!(r["frames"]["fused"].as_u64().unwrap() >= 10, "{r}");
+    assert_eq!(r["frames"]["failed"], 0, "{r}");
     assert_eq!(r["stop_reason"], "replay ended", "{r}");
 }
 

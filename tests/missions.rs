@@ -97,6 +97,7 @@ fn table_ii_missions_end_within_the_time_limit() {
             }
         }
         assert!(r.frames_fused > 0);
+        assert_eq!(r.frames_failed, 0, "{name}: {:?}", r.last_frame_failure);
         assert!(r.deadlines.stop_reason.is_some());
         // Feature memory follows the explored area: D = 384 f16 is 768 bytes a cell.
         assert!(

@@ -181,7 +181,9 @@ impl Kernels {
                 Err(e @ KernelError::Gpu(_)) => {
                     note_fallback(&mut self.fallbacks, "backproject", &e)
                 }
-                r => return r,
+                // Its box indexes the map's grids at once: checked here, not trusted.
+                Ok(()) => return validate::backprojection(out, grid),
+                Err(e) => return Err(e),
             }
         }
         out.cell_of_pixel.resize(frame.depth.len(), 0);

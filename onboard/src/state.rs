@@ -25,6 +25,24 @@ pub struct FrameCounts {
     pub perceived: u64,
     pub reconstructed: u64,
     pub fused: u64,
+    /// Frames dropped because the encoder, the geometry or the fuse failed on them: bad
+    /// data costs the frame, not the flight.
+    pub failed: u64,
+    /// Why the latest of them failed.
+    pub last_failure: Option<String>,
+}
+
+impl FrameCounts {
+    /// Counts a frame `task` failed on; logged at the 1st, 2nd, 4th, 8th... so a fault that
+    /// lasts is seen without a line per frame.
+    pub fn fail(&mut self, task: &str, why: &dyn std::fmt::Display) {
+        self.failed += 1;
+        let why = format!("{task}: {why}");
+        if self.failed.is_power_of_two() {
+            tracing::warn!("frame dropped ({} so far): {why}", self.failed);
+        }
+        self.last_failure = Some(why);
+    }
 }
 
 /// A task's outcome as the vehicle knows it (found means its termination said so; the

@@ -256,13 +256,33 @@ pub fn relevancy(
         return;
     }
     let per = scores.len().div_ceil(threads);
-    std::thread::scope(|scope| {
+    // `scope.spawn` panics when the OS refuses a thread (memory pressure, a process limit):
+    // a part whose thread did not start is scored on this thread once the others are done.
+    let refused: Vec<usize> = std::thread::scope(|scope| {
+        let mut refused = Vec::new();
         for (i, part) in scores.chunks_mut(per).enumerate() {
-            scope.spawn(move || {
-                relevancy_range(params, panel, store, observed, slot_at, i * per, part)
+            let offset = i * per;
+            let spawned = std::thread::Builder::new().spawn_scoped(scope, move || {
+                relevancy_range(params, panel, store, observed, slot_at, offset, part)
             });
+            if spawned.is_err() {
+                refused.push(offset);
+            }
         }
+        refused
     });
+    for offset in refused {
+        let end = (offset + per).min(scores.len());
+        relevancy_range(
+            params,
+            panel,
+            store,
+            observed,
+            slot_at,
+            offset,
+            &mut scores[offset..end],
+        );
+    }
 }
 
 fn relevancy_range(

@@ -39,6 +39,19 @@ fn encode(
     out: &mut PatchFeatures,
 ) -> Result<(), halo_tasks::Error> {
     let f = &captured.frame;
+    let expected = 3 * f.width as usize * f.height as usize;
+    if f.rgb.len() != expected {
+        return Err(ReplayError::Frame {
+            label: f.label.clone(),
+            reason: format!(
+                "{} bytes of RGB for a {}x{} frame, expected {expected}",
+                f.rgb.len(),
+                f.width,
+                f.height
+            ),
+        }
+        .into());
+    }
     let resized;
     let data: &[u8] = if (f.width, f.height) == size {
         &f.rgb
@@ -67,11 +80,36 @@ fn encode(
         data,
     };
     encoder.encode(&image, out)?;
-    out.patch_px = f
-        .width
-        .div_ceil(out.cols.max(1) as u32)
-        .max(f.height.div_ceil(out.rows.max(1) as u32));
+    (out.patch_w_px, out.patch_h_px) = patch_size_on(f.width, f.height, out.cols, out.rows)
+        .map_err(|reason| ReplayError::Frame {
+            label: f.label.clone(),
+            reason,
+        })?;
     Ok(())
+}
+
+/// The encoder's `cols x rows` patches on a `width x height` camera image, each axis on its
+/// own (a camera of another aspect than the encoder's input stretches them), in whole pixels:
+/// `ceil(width / patch_w)` must give back `cols`, as the map's kernels check, which some
+/// sizes cannot (100 px over 40 patches: 3 px patches make 34).
+pub fn patch_size_on(
+    width: u32,
+    height: u32,
+    cols: usize,
+    rows: usize,
+) -> Result<(u32, u32), String> {
+    let axis = |px: u32, patches: usize| {
+        let n = u32::try_from(patches.max(1)).unwrap_or(u32::MAX);
+        let patch = px.div_ceil(n);
+        (patch > 0 && px.div_ceil(patch) == n).then_some(patch)
+    };
+    match (axis(width, cols), axis(height, rows)) {
+        (Some(w), Some(h)) => Ok((w, h)),
+        _ => Err(format!(
+            "a {width}x{height} image cannot be tiled by the encoder's {cols}x{rows} patches \
+             in whole pixels"
+        )),
+    }
 }
 
 #[cfg(test)]
@@ -129,7 +167,10 @@ mod tests {
             &mut out,
         )
         .unwrap();
-        assert_eq!((out.cols, out.rows, out.patch_px), (4, 2, 32));
+        assert_eq!(
+            (out.cols, out.rows, out.patch_w_px, out.patch_h_px),
+            (4, 2, 32, 32)
+        );
         // At the encoder's own size nothing is resized.
         encode(
             &mut SizeEncoder,
@@ -138,7 +179,34 @@ mod tests {
             &mut out,
         )
         .unwrap();
-        assert_eq!((out.cols, out.rows, out.patch_px), (4, 2, 16));
+        assert_eq!(
+            (out.cols, out.rows, out.patch_w_px, out.patch_h_px),
+            (4, 2, 16, 16)
+        );
+        // A frame of another aspect (orin.toml: a 1280 x 720 camera through a 640 x 480
+        // encoder): the patches stretch per axis and still tile the frame exactly, as the
+        // map's kernels check (patches_y == ceil(height / patch_h)).
+        encode(
+            &mut SizeEncoder,
+            (64, 32),
+            &gated(128, 48, 3 * 128 * 48),
+            &mut out,
+        )
+        .unwrap();
+        assert_eq!(
+            (out.cols, out.rows, out.patch_w_px, out.patch_h_px),
+            (4, 2, 32, 24)
+        );
+        assert_eq!(48u32.div_ceil(out.patch_h_px) as usize, out.rows);
+    }
+
+    #[test]
+    fn patches_tile_the_camera_per_axis_or_the_size_is_refused() {
+        // orin.toml: 1280 x 720 through 40 x 30 patches.
+        assert_eq!(patch_size_on(1280, 720, 40, 30), Ok((32, 24)));
+        assert_eq!(patch_size_on(640, 480, 40, 30), Ok((16, 16)));
+        let e = patch_size_on(100, 480, 40, 30).unwrap_err();
+        assert!(e.contains("100x480") && e.contains("40x30"), "{e}");
     }
 
     #[test]

@@ -102,6 +102,11 @@ fn fence_of(plan: &Plan, config: &HaloConfig) -> Fence {
     }
 }
 
+/// The most map cells a flight starts with: 25 km^2 at 1 m. The known, relevancy and
+/// frontier grids cost tens of bytes a cell; a fence typed a degree off would otherwise be
+/// gigabytes, allocated in flight.
+const MAX_MAP_CELLS: u64 = 25_000_000;
+
 /// The map covers the inclusion fence's bounding box and a margin around it.
 fn grid_over(fence: &Fence, cell_m: f64) -> GridGeometry {
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
@@ -199,6 +204,23 @@ pub fn prepare_flight(
         WaypointGraph::from_plan(&plan, &fence, &rules)?
     };
     let encoder = image_encoder(config)?;
+    let e = &config.perception.image_encoder;
+    let patch = config.perception.patch_px.max(1);
+    let (cols, rows) = ((e.width / patch) as usize, (e.height / patch) as usize);
+    let (w, h) = (config.camera.width_px, config.camera.height_px);
+    if let Err(reason) = super::perception::patch_size_on(w, h, cols, rows) {
+        return Err(halo_tasks::Error::from(halo_tasks::ConfigError {
+            problems: vec![halo_tasks::ConfigProblem {
+                file: "<config>".to_owned(),
+                key: "camera.width_px".to_owned(),
+                message: format!(
+                    "{reason} (perception.image_encoder is {}x{} with perception.patch_px {patch})",
+                    e.width, e.height
+                ),
+            }],
+        })
+        .into());
+    }
     if encoder.dim() != text.dim() {
         return Err(halo_tasks::Error::Model {
             path: config.perception.image_encoder.model.clone(),
@@ -218,6 +240,20 @@ pub fn prepare_flight(
     );
     let pixels = (config.camera.width_px * config.camera.height_px) as usize;
     let grid = grid_over(&fence, config.mapping.cell_size_m);
+    let cells = u64::from(grid.width) * u64::from(grid.height);
+    if cells > MAX_MAP_CELLS {
+        return Err(halo_tasks::Error::from(LinkError::Plan {
+            path: options.plan.clone(),
+            reason: format!(
+                "the inclusion fence spans {:.0} x {:.0} m: {cells} map cells of {} m, more \
+                 than {MAX_MAP_CELLS} (is a vertex mistyped? or raise mapping.cell_size_m)",
+                f64::from(grid.width) * config.mapping.cell_size_m,
+                f64::from(grid.height) * config.mapping.cell_size_m,
+                config.mapping.cell_size_m
+            ),
+        })
+        .into());
+    }
     let core = MapCore::for_grid(config, grid, pixels, text.as_ref())?;
     let kernel_backend = core.kernel_backend();
     let tasks = if options.tasks.is_empty() {
@@ -313,7 +349,13 @@ fn fly(
         wall,
     } = prepared;
     // Without a limit the source's end or the mission's completion stops the run.
-    let limit_s = options.duration_s.unwrap_or(86_400.0).max(0.0);
+    // A day at most: `--duration inf` (or 1e30) is "until the end", and NaN or a negative
+    // value no time at all, never a panic in Duration::from_secs_f64.
+    let limit_s = match options.duration_s {
+        Some(d) if d >= 0.0 => d.min(86_400.0),
+        Some(_) => 0.0,
+        None => 86_400.0,
+    };
     let (deadlines, end_ns) = match options.clock {
         FlightClock::Real => {
             let rt = RtSetup {

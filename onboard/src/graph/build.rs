@@ -203,14 +203,17 @@ pub fn build<P: Platform>(
 
     // camera: a frame for each release the motion gate passes.
     {
-        let (errors, frames, done) = (Arc::clone(errors), frames.clone(), Arc::clone(&camera_done));
+        let (frames, done) = (frames.clone(), Arc::clone(&camera_done));
         let (state, cost) = (Arc::clone(state), Arc::clone(&cost));
         graph.periodic(wiring.spec("camera")?, move |ctx: &mut JobContext<'_>| {
             cost.charge(CostedTask::Camera, ctx, &Work::default());
-            let captured = match camera.capture(&state, ctx.release_ns()) {
-                Ok(c) => c,
-                Err(e) => return keep_error(&errors, ctx, e),
-            };
+            // A frame that cannot be read (a corrupt file in a replay) is that frame lost.
+            let captured = camera
+                .capture(&state, ctx.release_ns())
+                .unwrap_or_else(|e| {
+                    lock(&state).counts.fail("camera", &e);
+                    None
+                });
             if camera.exhausted() {
                 done.store(true, Ordering::Relaxed);
             }
@@ -228,7 +231,7 @@ pub fn build<P: Platform>(
     }
     // perceive: the image encoder, owned by this task.
     {
-        let (errors, frames, perceived) = (Arc::clone(errors), frames.clone(), perceived.clone());
+        let (frames, perceived) = (frames.clone(), perceived.clone());
         let (state, cost) = (Arc::clone(state), Arc::clone(&cost));
         graph.event(
             wiring.spec("perceive")?,
@@ -244,7 +247,8 @@ pub fn build<P: Platform>(
                     cost.charge(CostedTask::Perceive, ctx, &work);
                     let mut features = PatchFeatures::default();
                     if let Err(e) = perception.encode(&captured.value, &mut features) {
-                        return keep_error(&errors, ctx, e);
+                        lock(&state).counts.fail("perceive", &e);
+                        continue;
                     }
                     lock(&state).counts.perceived += 1;
                     perceived.push(ctx.publish_ns(), (captured.value, features));
@@ -254,8 +258,7 @@ pub fn build<P: Platform>(
     }
     // reconstruct: the geometry source, outside the state lock.
     {
-        let (errors, perceived, observations) =
-            (Arc::clone(errors), perceived.clone(), observations.clone());
+        let (perceived, observations) = (perceived.clone(), observations.clone());
         let (state, cost, geometry) = (Arc::clone(state), Arc::clone(&cost), Arc::clone(&geometry));
         graph.event(
             wiring.spec("reconstruct")?,
@@ -278,7 +281,7 @@ pub fn build<P: Platform>(
                                 observations.push(ctx.publish_ns(), observation);
                             }
                         }
-                        Err(e) => return keep_error(&errors, ctx, e),
+                        Err(e) => lock(&state).counts.fail("reconstruct", &e),
                     }
                 }
             },
@@ -296,7 +299,9 @@ pub fn build<P: Platform>(
             move |ctx: &mut JobContext<'_>| {
                 guarded(&shared, CostedTask::Fuse, ctx, |s, ctx| {
                     while let Some(observation) = observations.pop(ctx.start_ns()) {
-                        s.fuse(&observation.value)?;
+                        if let Err(e) = s.fuse(&observation.value) {
+                            s.counts.fail("fuse", &e);
+                        }
                     }
                     cost.charge(CostedTask::Fuse, ctx, &s.core.work());
                     frontier_trigger.fire(ctx.publish_ns());
@@ -408,10 +413,15 @@ pub fn build<P: Platform>(
         let (shared, recorder) = (shared.clone(), Arc::clone(&recorder));
         graph.periodic(wiring.spec("record")?, move |ctx: &mut JobContext<'_>| {
             guarded(&shared, CostedTask::Record, ctx, |s, ctx| {
-                match lock(&recorder).as_mut() {
-                    Some(log) => Ok(log.sample(s, ctx.release_ns())?),
-                    None => Ok(()),
+                let mut recorder = lock(&recorder);
+                if let Some(log) = recorder.as_mut()
+                    && let Err(e) = log.sample(s, ctx.release_ns())
+                {
+                    // A full or failing disk ends the log, not the flight.
+                    tracing::error!("flight recorder stopped: {e}");
+                    *recorder = None;
                 }
+                Ok(())
             });
         })?;
     }

@@ -342,6 +342,8 @@ fn simulate(
         explored_m2: s.core.map.known_area_m2(),
         feature_bytes_per_m2: s.core.map.feature_bytes_per_m2(),
         frames_fused: s.core.frames_fused,
+        frames_failed: s.counts.failed,
+        last_frame_failure: s.counts.last_failure.clone(),
         gps_fixes_rejected: body.gps_rejected(),
         estimate_error: body.estimate_error(),
         tasks,

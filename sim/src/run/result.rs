@@ -41,6 +41,10 @@ pub struct MissionResult {
     /// Feature storage per explored square metre.
     pub feature_bytes_per_m2: f64,
     pub frames_fused: u64,
+    /// Frames dropped because perception, geometry or the fuse failed on them, and why the
+    /// latest did (the mission goes on without them).
+    pub frames_failed: u64,
+    pub last_frame_failure: Option<String>,
     pub gps_fixes_rejected: u64,
     /// How far the position the map and the planner used was from the truth.
     pub estimate_error: super::estimate::EstimateErrorReport,

@@ -11,6 +11,7 @@
 //! runs on the next frame that completes no batch, so one push runs at most one network
 //! batch (onboard the reconstruct task's deadline holds one, not two).
 
+use std::collections::VecDeque;
 use std::sync::Arc;
 
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, Vector3};
@@ -47,6 +48,8 @@ struct StoredFrame {
 struct Submap {
     node: NodeId,
     frames: Vec<StoredFrame>,
+    /// The estimated `world_from_camera` (GPS and IMU) of its first frame.
+    first_estimate: Isometry3<f64>,
 }
 
 /// What the previous batch leaves for the next: its overlap frames' poses and metric depth,
@@ -57,6 +60,10 @@ struct Carry {
     frames: Vec<(u64, Isometry3<f64>, Vec<f32>)>,
     icp_target: Option<PointCloud>,
 }
+
+/// Sigmas (rotation rad x3, translation m x3) of the factor that bridges a failed batch: the
+/// estimate's attitude (IMU) and position (GPS, a few metres) errors, generously.
+const BRIDGE_SIGMAS: [f64; 6] = [0.05, 0.05, 0.05, 5.0, 5.0, 5.0];
 
 /// Builds the metric map from gated frames.
 pub struct Reconstructor {
@@ -81,6 +88,9 @@ pub struct Reconstructor {
     pending_loop: Option<Keyframe>,
     /// Path flown along the submap chain, metres (the loop gate's drift grows with it).
     path_m: f64,
+    /// The estimated `world_from_camera` of the frames still in the batcher, by stamp: what
+    /// ties a submap to the previous one when the batch between them failed.
+    estimates: VecDeque<(u64, Isometry3<f64>)>,
 }
 
 impl std::fmt::Debug for Reconstructor {
@@ -138,6 +148,7 @@ impl Reconstructor {
             loops: LoopCloser::new(&loop_closure, config.use_gps),
             pending_loop: None,
             path_m: 0.0,
+            estimates: VecDeque::new(),
             batcher: Batcher::new(
                 config.first_batch_frames as usize,
                 config.new_frames_per_batch as usize,
@@ -167,8 +178,10 @@ impl Reconstructor {
         })
     }
 
-    /// Adds a gated frame. `world_from_camera_hint` (GPS + IMU) places the first submap;
-    /// later hints are ignored. Returns the frames that became metric, if a batch completed.
+    /// Adds a gated frame. `world_from_camera_hint` (GPS + IMU) places the first submap
+    /// (and bridges a failed batch). Returns the frames that became metric, if a batch
+    /// completed. A batch the network, its output or the scale fails on is dropped and
+    /// counted (`batches_failed`): what the network gets wrong is data, not a reason to stop.
     pub fn push(
         &mut self,
         frame: GeometryFrame,
@@ -176,12 +189,49 @@ impl Reconstructor {
     ) -> Result<Vec<MetricFrame>, Error> {
         self.first_hint.get_or_insert(world_from_camera_hint);
         self.report.frames += 1;
+        let window = (self.config.first_batch_frames + self.config.overlap_frames) as usize;
+        while self.estimates.len() >= window.max(1) {
+            self.estimates.pop_front();
+        }
+        self.estimates
+            .push_back((frame.stamp_ns, world_from_camera_hint));
         let batch = self.batcher.push(frame);
         // With one new frame per batch there is no free push: the keyframe closes first.
         self.close_pending_loops()?;
-        match batch {
-            Some(batch) => self.add_batch(&batch),
-            None => Ok(Vec::new()),
+        let Some(batch) = batch else {
+            return Ok(Vec::new());
+        };
+        match self.add_batch(&batch) {
+            Ok(frames) => Ok(frames),
+            Err(e) => {
+                self.report.batches_failed += 1;
+                tracing::warn!(
+                    "F3DR batch {} dropped ({} frames): {e}",
+                    batch.index,
+                    batch.frames.len()
+                );
+                self.report.last_failure = Some(e.to_string());
+                Ok(Vec::new())
+            }
+        }
+    }
+
+    fn estimate_of(&self, stamp_ns: u64) -> Option<Isometry3<f64>> {
+        self.estimates
+            .iter()
+            .find(|(s, _)| *s == stamp_ns)
+            .map(|(_, pose)| *pose)
+    }
+
+    /// Solves the graph; a failure is counted and the estimates stay as they were.
+    fn solve(&mut self) {
+        match self.graph.optimize() {
+            Ok(report) => self.report.count_solve(report.iterations as u64),
+            Err(e) => {
+                self.report.solves_failed += 1;
+                tracing::warn!("pose graph solve failed, keeping the estimates: {e}");
+                self.report.last_failure = Some(e.to_string());
+            }
         }
     }
 
@@ -197,8 +247,7 @@ impl Reconstructor {
             &mut self.report,
         )?;
         if added > 0 && self.config.use_pose_graph {
-            let report = self.graph.optimize()?;
-            self.report.count_solve(report.iterations as u64);
+            self.solve();
         }
         Ok(())
     }
@@ -343,6 +392,9 @@ impl Reconstructor {
         self.submaps.push(Submap {
             node,
             frames: stored,
+            first_estimate: self
+                .estimate_of(batch.frames[0].stamp_ns)
+                .unwrap_or_else(Isometry3::identity),
         });
         self.carry_forward(batch, &recs, &submap_from_camera);
         self.report.batches += 1;
@@ -386,14 +438,22 @@ impl Reconstructor {
             self.add_loops(node, first, &recs[0])?;
             return Ok(node);
         };
-        // The previous batch placed this submap's first camera.
-        let prev_from_this = self
-            .carried_pose(first.stamp_ns)
-            .ok_or(GeometryError::BatchOrder { batch: batch.index })?;
+        // The previous batch placed this submap's first camera; if the batch in between
+        // failed, the estimated poses (GPS and IMU) do, loosely.
+        let (prev_from_this, bridged) = match self.carried_pose(first.stamp_ns) {
+            Some(pose) => (pose, false),
+            None => (self.bridge(first)?, true),
+        };
         let world_from_prev = self.graph.world_from_submap(previous)?;
         let node = self.graph.add_node(world_from_prev * prev_from_this)?;
-        self.graph
-            .add_between(previous, node, prev_from_this, BetweenKind::F3dr)?;
+        if bridged {
+            self.report.bridged += 1;
+            self.graph
+                .add_between_with_sigmas(previous, node, prev_from_this, BRIDGE_SIGMAS)?;
+        } else {
+            self.graph
+                .add_between(previous, node, prev_from_this, BetweenKind::F3dr)?;
+        }
         self.report.submaps += 1;
         if self.config.icp.enabled {
             self.add_icp(previous, node, &batch.frames[0], &recs[0], prev_from_this)?;
@@ -403,10 +463,24 @@ impl Reconstructor {
         self.path_m += baseline_m;
         self.add_loops(node, first, &recs[0])?;
         if self.config.use_pose_graph {
-            let report = self.graph.optimize()?;
-            self.report.count_solve(report.iterations as u64);
+            self.solve();
         }
         Ok(node)
+    }
+
+    /// The previous submap's first camera to `first`, from the estimated poses: what is
+    /// left when the batch between them failed.
+    fn bridge(&self, first: &GeometryFrame) -> Result<Isometry3<f64>, Error> {
+        let previous = self.submaps.last().map(|s| s.first_estimate);
+        match (previous, self.estimate_of(first.stamp_ns)) {
+            (Some(world_from_prev), Some(world_from_this)) => {
+                Ok(world_from_prev.inverse() * world_from_this)
+            }
+            _ => Err(GeometryError::BatchOrder {
+                batch: self.report.batches,
+            }
+            .into()),
+        }
     }
 
     /// Makes the new submap `node` (its first frame `first`, metric `rec`) the keyframe

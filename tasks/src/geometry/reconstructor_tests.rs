@@ -8,10 +8,12 @@ use super::*;
 use crate::perception::PinholeIntrinsics;
 
 /// A model that sees a flat floor 10 units below every camera, cameras 1 unit apart along x,
-/// and can be told to misbehave.
+/// and can be told to misbehave on one batch (counted from 0).
+#[derive(Default)]
 struct Floor {
-    drop_frame: bool,
-    nan_pose_at: Option<usize>,
+    drop_frame_in: Option<usize>,
+    nan_pose_in: Option<(usize, usize)>,
+    batches: usize,
 }
 
 impl DepthPoseModel for Floor {
@@ -20,6 +22,8 @@ impl DepthPoseModel for Floor {
         images: &[BatchImage<'_>],
         out: &mut Vec<FrameReconstruction>,
     ) -> Result<(), Error> {
+        let batch = self.batches;
+        self.batches += 1;
         out.clear();
         for (k, _) in images.iter().enumerate() {
             let mut pose = [[0.0f32; 4]; 4];
@@ -27,7 +31,7 @@ impl DepthPoseModel for Floor {
                 row[i] = 1.0;
             }
             pose[0][3] = k as f32;
-            if self.nan_pose_at == Some(k) {
+            if self.nan_pose_in == Some((batch, k)) {
                 pose[1][3] = f32::NAN;
             }
             out.push(FrameReconstruction {
@@ -44,11 +48,16 @@ impl DepthPoseModel for Floor {
                 first_from_camera: pose,
             });
         }
-        if self.drop_frame {
+        if self.drop_frame_in == Some(batch) {
             out.pop();
         }
         Ok(())
     }
+}
+
+/// Where GPS and the IMU put frame `i`: the truth (2 m apart along x, 20 m up).
+fn estimate(i: u64) -> Isometry3<f64> {
+    Isometry3::translation(2.0 * i as f64, 0.0, 20.0)
 }
 
 fn frame(i: u64) -> GeometryFrame {
@@ -72,11 +81,7 @@ fn config() -> GeometryConfig {
 
 #[test]
 fn frames_come_out_metric_per_batch_with_the_lowest_confidence_dropped() {
-    let model = Floor {
-        drop_frame: false,
-        nan_pose_at: None,
-    };
-    let mut r = Reconstructor::new(&config(), Box::new(model)).unwrap();
+    let mut r = Reconstructor::new(&config(), Box::<Floor>::default()).unwrap();
     let hint = Isometry3::translation(0.0, 0.0, 20.0);
     let mut out = Vec::new();
     for i in 0..16 {
@@ -105,40 +110,51 @@ fn frames_come_out_metric_per_batch_with_the_lowest_confidence_dropped() {
 }
 
 #[test]
-fn a_model_that_loses_a_frame_or_returns_a_nan_pose_is_an_error_naming_it() {
-    let hint = Isometry3::identity();
-    let mut r = Reconstructor::new(
-        &config(),
-        Box::new(Floor {
-            drop_frame: true,
-            nan_pose_at: None,
-        }),
-    )
-    .unwrap();
-    let e = (0..10)
-        .map(|i| r.push(frame(i), hint))
-        .find_map(Result::err)
-        .unwrap();
-    assert!(
-        matches!(&e, Error::Geometry(GeometryError::ModelOutput { what, reason })
-            if what == "batch 0" && reason == "the model returned 9 frames for 10 images"),
-        "{e}"
-    );
-    let mut r = Reconstructor::new(
-        &config(),
-        Box::new(Floor {
-            drop_frame: false,
-            nan_pose_at: Some(3),
-        }),
-    )
-    .unwrap();
-    let e = (0..10)
-        .map(|i| r.push(frame(i), hint))
-        .find_map(Result::err)
-        .unwrap();
-    assert!(
-        matches!(&e, Error::Geometry(GeometryError::ModelOutput { what, reason })
-            if what == "batch 0 frame 3" && reason == "pose is not finite"),
-        "{e}"
-    );
+fn a_batch_the_model_gets_wrong_is_dropped_and_the_next_is_bridged() {
+    // Batch 1 (frames 7-12) loses a frame, or has a NaN pose: it is dropped, named, and
+    // batch 2, whose first frame only batch 1 had, is tied on by the estimates; the map
+    // goes on, metric, to frame 15 near x = 30 m.
+    for (model, why) in [
+        (
+            Floor {
+                drop_frame_in: Some(1),
+                ..Floor::default()
+            },
+            "batch 1: the model returned 5 frames for 6 images",
+        ),
+        (
+            Floor {
+                nan_pose_in: Some((1, 3)),
+                ..Floor::default()
+            },
+            "batch 1 frame 3: pose is not finite",
+        ),
+    ] {
+        let mut r = Reconstructor::new(&config(), Box::new(model)).unwrap();
+        let mut made = 0;
+        for i in 0..16 {
+            made += r.push(frame(i), estimate(i)).unwrap().len();
+        }
+        let report = r.report();
+        assert_eq!(
+            (report.batches, report.batches_failed, report.bridged),
+            (2, 1, 1),
+            "{report:?}"
+        );
+        assert_eq!(made, 13, "batch 1's three new frames are lost");
+        let failure = report.last_failure.clone().unwrap_or_default();
+        assert!(failure.contains(why), "{failure}");
+        let last = r
+            .camera_poses()
+            .unwrap()
+            .last()
+            .unwrap()
+            .1
+            .translation
+            .vector;
+        assert!(
+            (last.x - 30.0).abs() < 1.0,
+            "frame 15 near x = 30 m: {last}"
+        );
+    }
 }

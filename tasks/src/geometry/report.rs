@@ -36,13 +36,24 @@ pub struct GeometryReport {
     pub loop_failed: u64,
     pub solves: u64,
     pub solver_iterations: u64,
+    /// Batches dropped because the network, its output or the scale failed on them; the map
+    /// goes on without their frames.
+    pub batches_failed: u64,
+    /// Submaps tied to the previous one by the estimated poses (GPS and IMU), with loose
+    /// sigmas, because the batch between them failed and left no shared frame.
+    pub bridged: u64,
+    /// Pose-graph solves that failed; the estimates stayed as they were.
+    pub solves_failed: u64,
+    /// Why the latest dropped batch or failed solve failed, as the error said it.
+    pub last_failure: Option<String>,
 }
 
 impl GeometryReport {
     /// Frames the network ran on since `before`, for the cost model: a batch counts as
     /// `steady_frames` (new and overlap), a loop batch as its keyframe and candidates.
     pub fn network_frames_since(&self, before: &GeometryReport, steady_frames: f64) -> f64 {
-        let batches = (self.batches - before.batches) as f64;
+        let batches =
+            (self.batches + self.batches_failed - before.batches - before.batches_failed) as f64;
         let loop_frames = if self.loop_batches > before.loop_batches {
             (self.loop_batches - before.loop_batches + self.loop_candidates
                 - before.loop_candidates) as f64

@@ -34,6 +34,9 @@ pub struct Node {
     pub label: String,
 }
 
+/// The most waypoints a graph takes (see [`WaypointGraph::build`]).
+pub const MAX_NODES: usize = 2_000;
+
 #[derive(Debug, Clone)]
 pub struct WaypointGraph {
     nodes: Vec<Node>,
@@ -55,6 +58,14 @@ impl WaypointGraph {
         let n = nodes.len();
         if n == 0 {
             return Err(unusable("the waypoint graph has no waypoints".to_owned()));
+        }
+        // All-pairs paths cost n^2 memory and n^3 time at start-up: 2,000 nodes is 100 MB and
+        // seconds; a fence kilometres wide at the default spacing would be gigabytes, hours.
+        if n > MAX_NODES {
+            return Err(unusable(format!(
+                "{n} waypoints, at most {MAX_NODES}: a larger link.grid_spacing_m, or fewer \
+                 waypoints in the plan"
+            )));
         }
         for node in &nodes {
             let xy = node.enu;
@@ -165,6 +176,17 @@ impl WaypointGraph {
         let mut nodes = Vec::new();
         let cols = ((hi[0] - lo[0]) / spacing_m).floor() as usize;
         let rows = ((hi[1] - lo[1]) / spacing_m).floor() as usize;
+        // Grid points outside a concave fence are dropped, so more may be looked at than
+        // MAX_NODES, but not without bound (a vertex a degree off is 100 km of grid).
+        let candidates = (cols + 1).saturating_mul(rows + 1);
+        if candidates > 100 * MAX_NODES {
+            return Err(unusable(format!(
+                "a {spacing_m} m grid over the fence's {:.0} x {:.0} m bounding box is \
+                 {candidates} points, far over the {MAX_NODES} waypoints a graph takes",
+                hi[0] - lo[0],
+                hi[1] - lo[1]
+            )));
+        }
         for r in 0..=rows {
             for c in 0..=cols {
                 let xy = [lo[0] + c as f64 * spacing_m, lo[1] + r as f64 * spacing_m];

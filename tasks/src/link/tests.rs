@@ -460,3 +460,24 @@ fn an_exported_plan_reads_back_with_the_same_route_and_fences() {
         "longitude first"
     );
 }
+
+#[test]
+fn a_fence_too_large_for_its_grid_is_refused_before_any_allocation() {
+    let mut fence = square_field();
+    fence.exclusions.clear();
+    // 5 km at 25 m: 40,401 points, over the 2,000 the all-pairs paths take.
+    fence.inclusion.vertices = vec![[0.0, 0.0], [5000.0, 0.0], [5000.0, 5000.0], [0.0, 5000.0]];
+    let e = WaypointGraph::grid(&fence, 25.0, &GraphRules::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("at most 2000") && e.contains("grid_spacing_m"),
+        "{e}"
+    );
+    // A vertex a degree off (100 km): refused by the point count, before the grid is built.
+    fence.inclusion.vertices[2] = [100_000.0, 100_000.0];
+    let e = WaypointGraph::grid(&fence, 25.0, &GraphRules::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("far over the 2000 waypoints"), "{e}");
+}

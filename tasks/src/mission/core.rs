@@ -160,8 +160,8 @@ impl MapCore {
             patches_x: f.cols as u32,
             patches_y: f.rows as u32,
             dim: f.dim as u32,
-            patch_w: f.patch_px,
-            patch_h: f.patch_px,
+            patch_w: f.patch_w_px,
+            patch_h: f.patch_h_px,
         };
         let update = self.map.fuse(&mut self.kernels, depth, &features)?;
         self.frames_fused += 1;

@@ -11,15 +11,17 @@ pub struct RgbImage<'a> {
 }
 
 /// A patch feature map: `rows x cols` patches of `dim` features, row-major, each a unit vector.
-/// Patch `(r, c)` covers image pixels `[c * patch_px, (c + 1) * patch_px)` x
-/// `[r * patch_px, (r + 1) * patch_px)`. Reused between frames: [`PatchFeatures::resize`] only
-/// allocates when the shape grows.
+/// Patch `(r, c)` covers image pixels `[c * patch_w_px, (c + 1) * patch_w_px)` x
+/// `[r * patch_h_px, (r + 1) * patch_h_px)`: square as the encoder made them, or not, once
+/// mapped back onto a camera image of another aspect (a 16:9 camera through a 4:3 encoder).
+/// Reused between frames: [`PatchFeatures::resize`] only allocates when the shape grows.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PatchFeatures {
     pub rows: usize,
     pub cols: usize,
     pub dim: usize,
-    pub patch_px: u32,
+    pub patch_w_px: u32,
+    pub patch_h_px: u32,
     pub data: Vec<f32>,
 }
 
@@ -29,14 +31,16 @@ impl PatchFeatures {
             rows,
             cols,
             dim,
-            patch_px,
+            patch_w_px: patch_px,
+            patch_h_px: patch_px,
             data: vec![0.0; rows * cols * dim],
         }
     }
 
-    /// Reshapes in place (contents unspecified afterwards).
+    /// Reshapes in place (contents unspecified afterwards), with square patches.
     pub fn resize(&mut self, rows: usize, cols: usize, dim: usize, patch_px: u32) {
-        (self.rows, self.cols, self.dim, self.patch_px) = (rows, cols, dim, patch_px);
+        (self.rows, self.cols, self.dim) = (rows, cols, dim);
+        (self.patch_w_px, self.patch_h_px) = (patch_px, patch_px);
         self.data.resize(rows * cols * dim, 0.0);
     }
 
@@ -53,8 +57,8 @@ impl PatchFeatures {
     /// The patch containing pixel `(u, v)`.
     pub fn patch_of_pixel(&self, u: u32, v: u32) -> (usize, usize) {
         (
-            (v / self.patch_px.max(1)) as usize,
-            (u / self.patch_px.max(1)) as usize,
+            (v / self.patch_h_px.max(1)) as usize,
+            (u / self.patch_w_px.max(1)) as usize,
         )
     }
 }

@@ -140,6 +140,19 @@ impl ImageEncoder for TractImageEncoder {
             .as_slice()
             .ok_or_else(|| fail("output is not contiguous".to_owned()))?;
         let (rows, cols, dim) = (h / o.patch_px as usize, w / o.patch_px as usize, self.dim);
+        // The shape was inferred once at load; a model whose output disagrees at run time is
+        // an error here, not an index out of bounds below.
+        let tokens = if self.channels_first {
+            rows * cols
+        } else {
+            o.skip_tokens + rows * cols
+        };
+        if flat.len() != tokens * dim {
+            return Err(fail(format!(
+                "output has {} values, expected {tokens} tokens x {dim}",
+                flat.len()
+            )));
+        }
         out.resize(rows, cols, dim, o.patch_px);
         for r in 0..rows {
             for c in 0..cols {

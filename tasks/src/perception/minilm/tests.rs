@@ -146,5 +146,5 @@ fn missing_model_is_a_start_up_error_naming_the_fix() {
     };
     let message = MiniLmEncoder::load(&config).unwrap_err().to_string();
     assert!(message.contains("/nonexistent/model.onnx"), "{message}");
-    assert!(message.contains("run scripts/fetch-models.sh"), "{message}");
+    assert!(message.contains("run `halo models fetch`"), "{message}");
 }
