@@ -4,13 +4,15 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::sync::Arc;
 
 use halo_onboard::flight::{FlightClock, FlightOptions, ImageSource, SourceFrame, run_flight};
 use halo_tasks::config::HaloConfig;
 use halo_tasks::link::{Enu, Fence, Geodetic, LocalFrame, Polygon, export};
 use halo_tasks::perception::TextEncoder;
-use halo_tasks::perception::fixtures::{FlatText, tiny_image_encoder_onnx, tiny_vggt_onnx};
+use halo_tasks::perception::fixtures::FlatText;
 use halo_tasks::{Error, ReplayError};
 
 const ORIGIN: Geodetic = Geodetic {
@@ -74,19 +76,8 @@ fn frames_that_fail_are_dropped_and_the_flight_goes_on() {
     let dir = std::env::temp_dir().join(format!("halo-bad-data-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let encoder = dir.join("encoder.onnx");
-    std::fs::write(&encoder, tiny_image_encoder_onnx(64, 48, 16, 8)).unwrap();
-    let vggt = dir.join("vggt.onnx");
-    std::fs::write(&vggt, tiny_vggt_onnx(64, 48, false)).unwrap();
-    let layer = format!(
-        "[perception.image_encoder]\nmodel = \"{}\"\nwidth = 64\nheight = 48\n\
-         [geometry.model]\nbackend = \"tract\"\n\
-         [geometry.model.tract]\nmodel = \"{}\"\nwidth = 64\nheight = 48\n\
-         [mapping]\nbackend = \"cpu\"\nmin_motion_m = 1.0\n\
-         [perception]\nfeature_dim = 8\n",
-        encoder.display(),
-        vggt.display()
-    );
+    let layer =
+        common::tiny_models_layer(&dir) + "[mapping]\nbackend = \"cpu\"\nmin_motion_m = 1.0\n";
     let config = HaloConfig::from_layers(&[("bad-data.toml", &layer)]).unwrap();
     let fence = Fence {
         frame: LocalFrame::new(ORIGIN),

@@ -3,6 +3,8 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::sync::Arc;
 
 use halo_onboard::WiredTask;
@@ -11,7 +13,7 @@ use halo_sim::config::SimSetup;
 use halo_sim::run::{RunOptions, prepare_mission};
 use halo_tasks::link::{Fence, Geodetic, LocalFrame, Polygon, export};
 use halo_tasks::perception::TextEncoder;
-use halo_tasks::perception::fixtures::{FlatText, tiny_image_encoder_onnx, tiny_vggt_onnx};
+use halo_tasks::perception::fixtures::FlatText;
 
 #[derive(Debug)]
 struct NoFrames;
@@ -49,19 +51,7 @@ fn sim_and_fly_wire_the_same_mission_graph() {
     let dir = std::env::temp_dir().join(format!("halo-one-graph-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let encoder = dir.join("encoder.onnx");
-    std::fs::write(&encoder, tiny_image_encoder_onnx(64, 48, 16, 8)).unwrap();
-    let vggt = dir.join("vggt.onnx");
-    std::fs::write(&vggt, tiny_vggt_onnx(64, 48, false)).unwrap();
-    let layer = format!(
-        "[perception.image_encoder]\nmodel = \"{}\"\nwidth = 64\nheight = 48\n\
-         [geometry.model]\nbackend = \"tract\"\n\
-         [geometry.model.tract]\nmodel = \"{}\"\nwidth = 64\nheight = 48\n\
-         [link.signing]\nenabled = false\n\
-         [perception]\nfeature_dim = 8\n",
-        encoder.display(),
-        vggt.display()
-    );
+    let layer = common::tiny_models_layer(&dir) + "[link.signing]\nenabled = false\n";
     let setup = SimSetup::from_layers(&[("one-graph.toml", &layer)]).unwrap();
     let config = &setup.halo;
     let fence = Fence {

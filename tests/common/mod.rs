@@ -66,3 +66,21 @@ pub fn models_present() -> bool {
     }
     true
 }
+
+/// Writes the tiny ONNX image encoder and F3DR network (64 x 48, 8-d features, the real
+/// models' I/O) into `dir` and returns the config layer that flies them.
+pub fn tiny_models_layer(dir: &Path) -> String {
+    use halo_tasks::perception::fixtures::{tiny_image_encoder_onnx, tiny_vggt_onnx};
+    let encoder = dir.join("encoder.onnx");
+    std::fs::write(&encoder, tiny_image_encoder_onnx(64, 48, 16, 8)).unwrap();
+    let vggt = dir.join("vggt.onnx");
+    std::fs::write(&vggt, tiny_vggt_onnx(64, 48, false)).unwrap();
+    format!(
+        "[perception.image_encoder]\nmodel = \"{}\"\nwidth = 64\nheight = 48\n\
+         [geometry.model]\nbackend = \"tract\"\n\
+         [geometry.model.tract]\nmodel = \"{}\"\nwidth = 64\nheight = 48\n\
+         [perception]\nfeature_dim = 8\n",
+        encoder.display(),
+        vggt.display()
+    )
+}
