@@ -591,18 +591,7 @@ fn fly_replays_a_recorded_sequence_against_the_peer() {
         - 1;
     assert!(frames >= 15, "{frames} frames recorded");
 
-    let encoder = dir.join("encoder.onnx");
-    std::fs::write(
-        &encoder,
-        halo_tasks::perception::fixtures::tiny_image_encoder_onnx(640, 480, 16, 384),
-    )
-    .unwrap();
-    let vggt = dir.join("vggt.onnx");
-    std::fs::write(
-        &vggt,
-        halo_tasks::perception::fixtures::tiny_vggt_onnx(64, 48, false),
-    )
-    .unwrap();
+    let (encoder, vggt) = tiny_models_for_minilm(&dir);
     let key = dir.join("signing.key");
     std::fs::write(&key, hex(&KEY)).unwrap();
     std::fs::set_permissions(&key, std::os::unix::fs::PermissionsExt::from_mode(0o600)).unwrap();
@@ -771,6 +760,25 @@ fn fly_replays_a_recorded_sequence_against_the_peer() {
     assert_eq!(r["stop_reason"], "replay ended", "{r}");
 }
 
+/// Tiny ONNX models with the real ones' I/O for `halo fly`: an image encoder at the default
+/// camera's 640 x 480 with MiniLM's 384-d features, and a 64 x 48 F3DR.
+fn tiny_models_for_minilm(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    std::fs::create_dir_all(dir).unwrap();
+    let encoder = dir.join("encoder.onnx");
+    std::fs::write(
+        &encoder,
+        halo_tasks::perception::fixtures::tiny_image_encoder_onnx(640, 480, 16, 384),
+    )
+    .unwrap();
+    let vggt = dir.join("vggt.onnx");
+    std::fs::write(
+        &vggt,
+        halo_tasks::perception::fixtures::tiny_vggt_onnx(64, 48, false),
+    )
+    .unwrap();
+    (encoder, vggt)
+}
+
 /// A result with what the wall clock decides taken out: the run's wall time, and per task
 /// the measured compute and the budget overruns it causes.
 fn without_wall_time(mut v: Value) -> Value {
@@ -823,4 +831,150 @@ fn mavsdk_receives_the_mission_upload() {
         let z = got["z"].as_f64().unwrap();
         assert!((z - f64::from(want.alt_m())).abs() < 1e-3, "{got}");
     }
+}
+
+/// `halo fly --camera`: a live GStreamer source (an in-process test pattern) flown against the
+/// pymavlink vehicle, which flies towards each hop; frames are fused and hops sent over a
+/// healthy link. Then the stream ends: the camera is lost, the hops hold, and the failsafe
+/// reaches the vehicle.
+#[cfg(feature = "gstreamer")]
+#[test]
+fn fly_with_a_live_camera_then_lose_it() {
+    if !common::models_present() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("halo-live-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (encoder, vggt) = tiny_models_for_minilm(&dir);
+    let config = dir.join("live.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[perception.image_encoder]\nmodel = \"{}\"\n\
+             [geometry.model]\nbackend = \"tract\"\n\
+             [geometry.model.tract]\nmodel = \"{}\"\nwidth = 64\nheight = 48\n\
+             [mapping]\nbackend = \"cpu\"\n\
+             [link]\nmode = \"reposition\"\nheartbeat_timeout_s = 3.0\n\
+             camera_lost_s = 1.5\ncamera_failsafe_s = 4.0\n\
+             [link.signing]\nenabled = false\n",
+            encoder.display(),
+            vggt.display(),
+        ),
+    )
+    .unwrap();
+    // The plan's home is the vehicle's: the fence 300 m around it.
+    let origin = Geodetic {
+        lat_deg: 39.9637,
+        lon_deg: -75.1566,
+        alt_m: 10.0,
+    };
+    let fence = Fence {
+        frame: LocalFrame::new(origin),
+        inclusion: Polygon {
+            vertices: vec![
+                [-300.0, -300.0],
+                [300.0, -300.0],
+                [300.0, 300.0],
+                [-300.0, 300.0],
+            ],
+        },
+        exclusions: Vec::new(),
+        min_altitude_m: 10.0,
+        max_altitude_m: 120.0,
+        margin_m: 5.0,
+    };
+    let plan = dir.join("area.plan");
+    std::fs::write(
+        &plan,
+        halo_tasks::link::export::plan_json(&fence, &[], 40.0).to_string(),
+    )
+    .unwrap();
+    let (peer, port) = spawn_peer(&[
+        "--silence-after",
+        "1000000",
+        "--duration-s",
+        "60",
+        "--idle-exit-s",
+        "3",
+        "--move-mps",
+        "6",
+        "--lat-e7",
+        "399637000",
+        "--lon-e7",
+        "-751566000",
+    ]);
+    let out_dir = dir.join("out");
+    // 15 s of a moving test pattern at 10 frames a second, then the end of the stream.
+    let camera = "videotestsrc is-live=true num-buffers=150 pattern=ball ! \
+                  video/x-raw,width=640,height=480,framerate=10/1";
+    let out = common::halo(&[
+        "fly",
+        "--config",
+        config.to_str().unwrap(),
+        "--plan",
+        plan.to_str().unwrap(),
+        "--camera",
+        camera,
+        "--mavlink",
+        &format!("udpout:127.0.0.1:{port}"),
+        "--task",
+        "find a blue car",
+        "--duration",
+        "23",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--no-record",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let peer = report(peer);
+    let r: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("result.json")).unwrap())
+            .unwrap();
+    let frames = &r["frames"];
+    assert!(frames["taken"].as_u64().unwrap() >= 10, "{frames}");
+    assert!(frames["fused"].as_u64().unwrap() >= 1, "{frames}");
+    assert_eq!(frames["failed"], 0, "{frames}");
+    let link = &r["link"];
+    assert!(link["link"]["hops_sent"].as_u64().unwrap() >= 1, "{link}");
+    assert!(
+        link["link"]["autopilot_heartbeats"].as_u64().unwrap() >= 10,
+        "{link}"
+    );
+    let hops = peer["repositions"].as_array().unwrap();
+    assert!(!hops.is_empty(), "{peer}");
+    eprintln!(
+        "live camera: {} frames taken, {} fused, {} hops sent ({} acked), failsafe {}",
+        frames["taken"],
+        frames["fused"],
+        link["link"]["hops_sent"],
+        link["link"]["hops_acked"],
+        peer["failsafe"]
+    );
+    // The stream ended at 15 s: lost 1.5 s later, the failsafe (hold) at 4 s.
+    assert!(stderr.contains("camera lost"), "{stderr}");
+    let failsafe = peer["failsafe"].as_array().unwrap();
+    assert!(
+        failsafe.iter().any(|f| f["action"] == "hold"),
+        "no failsafe hold reached the vehicle: {peer}"
+    );
+}
+
+/// A camera pipeline that does not parse is refused before anything flies, naming what.
+#[cfg(feature = "gstreamer")]
+#[test]
+fn a_camera_pipeline_that_does_not_parse_is_refused_naming_the_element() {
+    let out = common::halo(&[
+        "fly",
+        "--plan",
+        "nowhere.plan",
+        "--camera",
+        "nosuchcamerasrc ! video/x-raw",
+        "--mavlink",
+        "udpout:127.0.0.1:9",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("nosuchcamerasrc"), "{stderr}");
 }

@@ -28,4 +28,6 @@ pub use platform::{
 };
 pub use reconstruction::{ImageFrame, Reconstruction};
 pub use record::{LogSummary, MissionLog};
-pub use state::{FrameCounts, MissionState, TaskEndHook, TaskOutcome, nadir_world_from_camera};
+pub use state::{
+    FrameCounts, Hold, MissionState, TaskEndHook, TaskOutcome, nadir_world_from_camera,
+};

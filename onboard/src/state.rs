@@ -14,6 +14,15 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vect
 use crate::frames::{FixRecord, Observation};
 use crate::platform::Platform;
 
+/// A reason to hold the vehicle where it is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hold {
+    pub reason: String,
+    pub since_ns: u64,
+    /// The failsafe went out for it (once).
+    pub failsafe_sent: bool,
+}
+
 /// Frames through the pipeline, for the run report.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FrameCounts {
@@ -84,6 +93,8 @@ pub struct MissionState<P: Platform> {
     last_frame_at: Option<[f32; 2]>,
     pub counts: FrameCounts,
     pub finished: Option<String>,
+    /// Why no hop may go out now, and since when (a lost camera): the planner holds.
+    pub hold: Option<Hold>,
     /// The mission's time limit: every task still open then fails.
     time_limit_ns: Option<u64>,
     /// Nothing is mapped until the vehicle has moved (learned geometry's first batch).
@@ -144,6 +155,7 @@ impl<P: Platform> MissionState<P> {
             last_frame_at: None,
             counts: FrameCounts::default(),
             finished: None,
+            hold: None,
             time_limit_ns: None,
             needs_motion_to_start: false,
             on_task_end: None,

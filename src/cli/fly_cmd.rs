@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
 use anyhow::Context;
-use halo_onboard::flight::{FlightClock, FlightOptions, ReplaySource, run_flight};
+use halo_onboard::flight::{FlightClock, FlightOptions, ImageSource, ReplaySource, run_flight};
 use halo_tasks::config::HaloConfig;
 use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
 
@@ -30,8 +30,13 @@ pub struct FlyArgs {
     #[arg(long)]
     pub task: Vec<String>,
     /// Replay a recorded sequence: images.csv, gps.csv and the images they list.
+    #[arg(long, required_unless_present = "camera", conflicts_with = "camera")]
+    pub replay: Option<PathBuf>,
+    /// A live camera: a GStreamer pipeline description, its source chain only (halo adds
+    /// `videoconvert ! appsink`), e.g. `udpsrc port=5600 caps="application/x-rtp,
+    /// encoding-name=H264" ! rtph264depay ! avdec_h264` (needs the `gstreamer` feature).
     #[arg(long)]
-    pub replay: PathBuf,
+    pub camera: Option<String>,
     /// `real`: fly (the default). `virtual`: replay on the virtual clock, each job charged by
     /// the cost model (`runtime.cost_profile`), deterministic and as fast as the machine
     /// allows; without --mavlink the frames' fixes are the vehicle's position.
@@ -52,6 +57,44 @@ pub struct FlyArgs {
     pub no_record: bool,
 }
 
+/// The replay, or the live camera (started here: a pipeline that does not start is refused
+/// before anything flies).
+fn image_source(args: &FlyArgs) -> anyhow::Result<Box<dyn ImageSource>> {
+    if let Some(pipeline) = &args.camera {
+        anyhow::ensure!(
+            args.clock == ClockArg::Real,
+            "--camera is live: it flies on the real clock, not --clock virtual"
+        );
+        return live_camera(pipeline);
+    }
+    let Some(dir) = &args.replay else {
+        anyhow::bail!("give --replay DIR or --camera PIPELINE");
+    };
+    let source = ReplaySource::open(dir)?;
+    eprintln!(
+        "replay {}: {} frames over {:.1} s",
+        dir.display(),
+        source.frame_count(),
+        source.duration_ns() as f64 * 1e-9
+    );
+    Ok(Box::new(source))
+}
+
+#[cfg(feature = "gstreamer")]
+fn live_camera(pipeline: &str) -> anyhow::Result<Box<dyn ImageSource>> {
+    let camera = halo_onboard::flight::LiveCamera::open(pipeline, 10.0)?;
+    eprintln!("camera: `{pipeline}` playing");
+    Ok(Box::new(camera))
+}
+
+#[cfg(not(feature = "gstreamer"))]
+fn live_camera(_: &str) -> anyhow::Result<Box<dyn ImageSource>> {
+    anyhow::bail!(
+        "--camera needs a halo built with the `gstreamer` feature (cargo build --release \
+         --features gstreamer, with libgstreamer1.0-dev and libgstreamer-plugins-base1.0-dev)"
+    )
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ClockArg {
     Real,
@@ -60,13 +103,7 @@ pub enum ClockArg {
 
 pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
     let config = HaloConfig::load(&args.configs)?;
-    let source = ReplaySource::open(&args.replay)?;
-    eprintln!(
-        "replay {}: {} frames over {:.1} s",
-        args.replay.display(),
-        source.frame_count(),
-        source.duration_ns() as f64 * 1e-9
-    );
+    let source = image_source(args)?;
     let text: Arc<dyn TextEncoder> =
         Arc::new(MiniLmEncoder::load(&config.perception.text_encoder)?);
     let interrupt = interrupt_flag();
@@ -95,7 +132,7 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
             (None, None) => Some(PathBuf::from("out/flights/fly.mcap")),
         },
     };
-    let report = run_flight(&config, text, Box::new(source), options)
+    let report = run_flight(&config, text, source, options)
         .with_context(|| format!("halo fly --plan {}", args.plan.display()))?;
     println!("{}", report.deadlines.table());
     let f = &report.frames;

@@ -14,6 +14,7 @@ The first stdout line is the UDP port it listens on.
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -34,6 +35,9 @@ def main():
     # Where the vehicle says it is (GLOBAL_POSITION_INT), degrees * 1e7.
     ap.add_argument("--lat-e7", type=int, default=399637000)
     ap.add_argument("--lon-e7", type=int, default=-751566000)
+    # Fly towards each accepted hop at this speed (0: stay put), so a live-camera flight
+    # sees the ground move under it.
+    ap.add_argument("--move-mps", type=float, default=0.0)
     args = ap.parse_args()
 
     conn = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=1, source_component=1)
@@ -68,6 +72,25 @@ def main():
     count_at = None
 
     halo = [0, 0]
+    position = [float(args.lat_e7), float(args.lon_e7)]
+    target = None
+    last_move = time.monotonic()
+
+    def move(now):
+        nonlocal last_move
+        dt, last_move = now - last_move, now
+        if target is None or args.move_mps <= 0.0:
+            return
+        # Degrees x 1e7 to metres near the position (plenty at hop distances).
+        m_per_lat = 111_320.0 / 1e7
+        m_per_lon = m_per_lat * math.cos(math.radians(position[0] / 1e7))
+        dn = (target[0] - position[0]) * m_per_lat
+        de = (target[1] - position[1]) * m_per_lon
+        dist = math.hypot(dn, de)
+        step = min(dist, args.move_mps * dt)
+        if dist > 0.0:
+            position[0] += dn / dist * step / m_per_lat
+            position[1] += de / dist * step / m_per_lon
 
     def send_request(seq):
         conn.mav.mission_request_int_send(halo[0], halo[1], seq)
@@ -83,9 +106,18 @@ def main():
                 mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 0, 0, mav.MAV_STATE_ACTIVE
             )
             last_heartbeat_sent = now
+        move(now)
         if last_from_halo is not None and now - last_position_sent >= 0.5:
             conn.mav.global_position_int_send(
-                int((now - start) * 1000), args.lat_e7, args.lon_e7, 50000, 40000, 0, 0, 0, 0
+                int((now - start) * 1000),
+                int(position[0]),
+                int(position[1]),
+                50000,
+                40000,
+                0,
+                0,
+                0,
+                0,
             )
             last_position_sent = now
         if last_from_halo is not None and now - last_from_halo > args.idle_exit_s:
@@ -133,10 +165,14 @@ def main():
                 )
             else:
                 report["repositions"].append([msg.x, msg.y, msg.z, msg.frame])
+                target = (float(msg.x), float(msg.y))
                 hops_accepted += 1
             ack(msg.command)
         elif kind == "COMMAND_LONG" and msg.command == mav.MAV_CMD_DO_SET_MISSION_CURRENT:
             report["mission_current"].append(int(msg.param1))
+            item = report["mission_items"].get(str(int(msg.param1)))
+            if item is not None:
+                target = (float(item[0]), float(item[1]))
             hops_accepted += 1
             ack(msg.command)
             conn.mav.mission_current_send(int(msg.param1))

@@ -15,7 +15,7 @@ use crate::OnboardError;
 use crate::frames::{Captured, FixRecord};
 use crate::platform::{Camera, GeometrySource, Platform, Reconstructed, Vehicle};
 use crate::reconstruction::{ImageFrame, Reconstruction};
-use crate::state::{MissionState, nadir_world_from_camera};
+use crate::state::{Hold, MissionState, nadir_world_from_camera};
 
 /// A route waypoint counts as reached this close (GPS error, the autopilot's acceptance
 /// radius).
@@ -83,6 +83,32 @@ pub(super) struct FlightCamera {
     pub altitude_m: f64,
 }
 
+impl FlightCamera {
+    /// A live source silent for `link.camera_lost_s` holds the hops until it speaks again.
+    fn watch_silence(&self, s: &mut MissionState<FlightBody>, now_ns: u64) {
+        let Some(silent_ns) = self.source.silent_for_ns(now_ns) else {
+            return;
+        };
+        let lost_ns = (s.config.link.camera_lost_s * 1e9) as u64;
+        match (&s.hold, silent_ns >= lost_ns) {
+            (None, true) => {
+                let reason = format!("camera lost: no frame for {:.1} s", silent_ns as f64 * 1e-9);
+                tracing::warn!("{reason}; holding the hops");
+                s.hold = Some(Hold {
+                    reason,
+                    since_ns: now_ns,
+                    failsafe_sent: false,
+                });
+            }
+            (Some(_), false) => {
+                tracing::info!("camera back: hops resume");
+                s.hold = None;
+            }
+            _ => {}
+        }
+    }
+}
+
 impl Camera<FlightBody> for FlightCamera {
     fn capture(
         &mut self,
@@ -90,14 +116,16 @@ impl Camera<FlightBody> for FlightCamera {
         now_ns: u64,
     ) -> Result<Option<Captured<SourceFrame>>, OnboardError> {
         // Decoding happens outside the state's lock.
-        let Some(frame) = self.source.next_frame(now_ns)? else {
-            return Ok(None);
-        };
+        let next = self.source.next_frame(now_ns);
         let mut s = state
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
+        self.watch_silence(&mut s, now_ns);
+        let Some(frame) = next? else {
+            return Ok(None);
+        };
         s.counts.taken += 1;
-        let gps_in_world = frame.fix.as_ref().map(|g| enu(&self.frame, g));
+        let mut gps_in_world = frame.fix.as_ref().map(|g| enu(&self.frame, g));
         let hint_position = match (frame.fix, gps_in_world) {
             (Some(fix), Some(p)) => {
                 s.last_fix = Some(FixRecord {
@@ -113,6 +141,17 @@ impl Camera<FlightBody> for FlightCamera {
                 if !s.gate(here) {
                     return Ok(None);
                 }
+                p
+            }
+            // A live camera's frames carry no fix: the autopilot's position (its EKF,
+            // GPS-fused) is the frame's, as the newest report at the frame.
+            _ if !self.positions_from_fixes && s.here_m.is_some() => {
+                let [x, y] = s.here_m.unwrap_or_default();
+                if !s.gate([x, y]) {
+                    return Ok(None);
+                }
+                let p = Vector3::new(f64::from(x), f64::from(y), self.altitude_m);
+                gps_in_world = Some(p);
                 p
             }
             _ => {

@@ -39,6 +39,11 @@ pub trait ImageSource: Send + std::fmt::Debug {
     fn exhausted(&self) -> bool;
     /// Frames skipped because a newer one was due.
     fn skipped(&self) -> u64;
+    /// How long no frame has come, for a live source (`None`: a source that cannot be
+    /// lost, such as a replay).
+    fn silent_for_ns(&self, _now_ns: u64) -> Option<u64> {
+        None
+    }
 }
 
 #[derive(Debug, Deserialize, Serialize)]

@@ -397,13 +397,27 @@ pub fn build<P: Platform>(
         let shared = shared.clone();
         graph.periodic(wiring.spec("link")?, move |ctx: &mut JobContext<'_>| {
             // The state first, then the link, as the vehicle task takes them.
-            guarded(&shared, CostedTask::Link, ctx, |s, _| {
+            guarded(&shared, CostedTask::Link, ctx, |s, ctx| {
                 let mut link = lock(&link);
                 let Some(here) = s.here_m else {
                     return Ok(());
                 };
-                let target = s.route.first().map(|p| p.map(f64::from));
+                // While held (a lost camera) no hop goes out; held too long, the failsafe.
+                let target = match &s.hold {
+                    Some(_) => None,
+                    None => s.route.first().map(|p| p.map(f64::from)),
+                };
                 link.step(here.map(f64::from), target)?;
+                let failsafe_after_ns = (s.config.link.camera_failsafe_s * 1e9) as u64;
+                let lost_ns = (s.config.link.camera_lost_s * 1e9) as u64;
+                if let Some(hold) = &mut s.hold
+                    && !hold.failsafe_sent
+                    && ctx.release_ns() + lost_ns >= hold.since_ns + failsafe_after_ns
+                {
+                    tracing::error!("{}: sending the failsafe", hold.reason);
+                    link.command_failsafe();
+                    hold.failsafe_sent = true;
+                }
                 Ok(())
             });
         })?;

@@ -45,6 +45,10 @@ pub struct LinkConfig {
     /// A vehicle reported farther than this from the inclusion fence is another home, plan
     /// or vehicle: halo holds and says so (any vehicle outside the fence holds the hops).
     pub max_vehicle_distance_m: f64,
+    /// A live camera silent this long is lost: no hop goes out until it is back.
+    pub camera_lost_s: f64,
+    /// A camera lost this long (from its last frame) sends `failsafe` to the autopilot, once.
+    pub camera_failsafe_s: f64,
     pub signing: SigningConfig,
 }
 
@@ -64,6 +68,8 @@ impl Default for LinkConfig {
             max_altitude_m: 120.0,
             grid_spacing_m: 25.0,
             max_vehicle_distance_m: 1000.0,
+            camera_lost_s: 2.0,
+            camera_failsafe_s: 10.0,
             signing: SigningConfig::default(),
         }
     }
@@ -98,6 +104,16 @@ impl Validate for LinkConfig {
                 format!(
                     "expected metres > min_altitude_m ({}), got {}",
                     self.min_altitude_m, self.max_altitude_m
+                ),
+            );
+        }
+        check.positive("camera_lost_s", self.camera_lost_s, "seconds");
+        if !(self.camera_failsafe_s.is_finite() && self.camera_failsafe_s >= self.camera_lost_s) {
+            check.fail(
+                "camera_failsafe_s",
+                format!(
+                    "expected seconds >= camera_lost_s ({}), got {}",
+                    self.camera_lost_s, self.camera_failsafe_s
                 ),
             );
         }

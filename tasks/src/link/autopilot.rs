@@ -299,6 +299,12 @@ impl AutopilotLink {
         Ok(())
     }
 
+    /// Sends the configured failsafe now, whatever the link's health (a lost camera: the
+    /// autopilot should not fly on with nobody looking).
+    pub fn command_failsafe(&mut self, now_ns: u64) {
+        self.send_failsafe(self.settings.failsafe, now_ns);
+    }
+
     /// Sends the next hop: DO_REPOSITION, or DO_SET_MISSION_CURRENT in `mission` mode. A new
     /// hop replaces one still waiting for its ACK. Refused while the link is not healthy.
     pub fn go_to(&mut self, hop: Hop, now_ns: u64) -> Result<(), Error> {

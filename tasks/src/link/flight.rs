@@ -121,6 +121,12 @@ impl FlightLink {
         })
     }
 
+    /// Sends the configured failsafe to the autopilot now (a lost camera).
+    pub fn command_failsafe(&mut self) {
+        let now_ns = self.io.now_ns();
+        self.io.link().command_failsafe(now_ns);
+    }
+
     /// Where the autopilot last said the vehicle is.
     pub fn last_position(&self) -> Option<ReportedPosition> {
         self.io.link().last_position()
