@@ -187,7 +187,9 @@ fn deserialize<T: DeserializeOwned>(
 ) -> Result<T, ConfigProblem> {
     serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let path = e.path().to_string();
-        let message = with_suggestion(&e.inner().to_string());
+        // toml appends "in `section`" on lines of its own: the problem's key says it already.
+        let inner = e.inner().to_string();
+        let message = with_suggestion(inner.lines().next().unwrap_or_default().trim_end());
         let key = match (prefix.is_empty(), path == ".") {
             (_, true) => prefix.to_owned(),
             (true, false) => path,
@@ -252,6 +254,7 @@ mod tests {
         assert!(text.starts_with("config/sim.toml: planner"), "{text}");
         assert!(text.contains("unknown field `regon_size_m`"), "{text}");
         assert!(text.contains("did you mean `region_size_m`?"), "{text}");
+        assert!(!text.contains('\n'), "one line: {text:?}");
     }
 
     #[test]
