@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use halo_onboard::flight::{FlightClock, FlightOptions, ImageSource, SourceFrame, run_flight};
 use halo_tasks::config::HaloConfig;
-use halo_tasks::link::{Enu, Fence, Geodetic, LocalFrame, Polygon, export};
+use halo_tasks::link::{Enu, Geodetic, LocalFrame};
 use halo_tasks::perception::TextEncoder;
 use halo_tasks::perception::fixtures::FlatText;
 use halo_tasks::{Error, ReplayError};
@@ -79,23 +79,7 @@ fn frames_that_fail_are_dropped_and_the_flight_goes_on() {
     let layer =
         common::tiny_models_layer(&dir) + "[mapping]\nbackend = \"cpu\"\nmin_motion_m = 1.0\n";
     let config = HaloConfig::from_layers(&[("bad-data.toml", &layer)]).unwrap();
-    let fence = Fence {
-        frame: LocalFrame::new(ORIGIN),
-        inclusion: Polygon {
-            vertices: vec![
-                [-100.0, -100.0],
-                [200.0, -100.0],
-                [200.0, 100.0],
-                [-100.0, 100.0],
-            ],
-        },
-        exclusions: Vec::new(),
-        min_altitude_m: 10.0,
-        max_altitude_m: 120.0,
-        margin_m: 5.0,
-    };
-    let plan = dir.join("area.plan");
-    std::fs::write(&plan, export::plan_json(&fence, &[], 40.0).to_string()).unwrap();
+    let plan = common::write_area_plan(&dir, ORIGIN, [-100.0, -100.0], [200.0, 100.0]);
     let text: Arc<dyn TextEncoder> = Arc::new(FlatText(8));
     let options = FlightOptions {
         plan,

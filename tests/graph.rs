@@ -11,7 +11,7 @@ use halo_onboard::WiredTask;
 use halo_onboard::flight::{FlightOptions, ImageSource, SourceFrame, prepare_flight};
 use halo_sim::config::SimSetup;
 use halo_sim::run::{RunOptions, prepare_mission};
-use halo_tasks::link::{Fence, Geodetic, LocalFrame, Polygon, export};
+use halo_tasks::link::Geodetic;
 use halo_tasks::perception::TextEncoder;
 use halo_tasks::perception::fixtures::FlatText;
 
@@ -54,27 +54,12 @@ fn sim_and_fly_wire_the_same_mission_graph() {
     let layer = common::tiny_models_layer(&dir) + "[link.signing]\nenabled = false\n";
     let setup = SimSetup::from_layers(&[("one-graph.toml", &layer)]).unwrap();
     let config = &setup.halo;
-    let fence = Fence {
-        frame: LocalFrame::new(Geodetic {
-            lat_deg: 39.95,
-            lon_deg: -75.19,
-            alt_m: 10.0,
-        }),
-        inclusion: Polygon {
-            vertices: vec![
-                [-100.0, -100.0],
-                [100.0, -100.0],
-                [100.0, 100.0],
-                [-100.0, 100.0],
-            ],
-        },
-        exclusions: Vec::new(),
-        min_altitude_m: 10.0,
-        max_altitude_m: 120.0,
-        margin_m: 5.0,
+    let origin = Geodetic {
+        lat_deg: 39.95,
+        lon_deg: -75.19,
+        alt_m: 10.0,
     };
-    let plan = dir.join("area.plan");
-    std::fs::write(&plan, export::plan_json(&fence, &[], 40.0).to_string()).unwrap();
+    let plan = common::write_area_plan(&dir, origin, [-100.0, -100.0], [100.0, 100.0]);
 
     let text: Arc<dyn TextEncoder> = Arc::new(FlatText(8));
     let sim = prepare_mission(&setup, Arc::clone(&text), &mut RunOptions::default()).unwrap();

@@ -869,27 +869,7 @@ fn fly_with_a_live_camera_then_lose_it() {
         lon_deg: -75.1566,
         alt_m: 10.0,
     };
-    let fence = Fence {
-        frame: LocalFrame::new(origin),
-        inclusion: Polygon {
-            vertices: vec![
-                [-300.0, -300.0],
-                [300.0, -300.0],
-                [300.0, 300.0],
-                [-300.0, 300.0],
-            ],
-        },
-        exclusions: Vec::new(),
-        min_altitude_m: 10.0,
-        max_altitude_m: 120.0,
-        margin_m: 5.0,
-    };
-    let plan = dir.join("area.plan");
-    std::fs::write(
-        &plan,
-        halo_tasks::link::export::plan_json(&fence, &[], 40.0).to_string(),
-    )
-    .unwrap();
+    let plan = common::write_area_plan(&dir, origin, [-300.0, -300.0], [300.0, 300.0]);
     let (peer, port) = spawn_peer(&[
         "--silence-after",
         "1000000",

@@ -84,3 +84,27 @@ pub fn tiny_models_layer(dir: &Path) -> String {
         vggt.display()
     )
 }
+
+/// Writes `DIR/area.plan`: home at `origin`, the inclusion fence the rectangle from `lo` to
+/// `hi` (ENU metres), 10-120 m altitude, no waypoints. Returns its path.
+pub fn write_area_plan(
+    dir: &Path,
+    origin: halo_tasks::link::Geodetic,
+    lo: [f64; 2],
+    hi: [f64; 2],
+) -> PathBuf {
+    use halo_tasks::link::{Fence, LocalFrame, Polygon, export};
+    let fence = Fence {
+        frame: LocalFrame::new(origin),
+        inclusion: Polygon {
+            vertices: vec![lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]],
+        },
+        exclusions: Vec::new(),
+        min_altitude_m: 10.0,
+        max_altitude_m: 120.0,
+        margin_m: 5.0,
+    };
+    let plan = dir.join("area.plan");
+    std::fs::write(&plan, export::plan_json(&fence, &[], 40.0).to_string()).unwrap();
+    plan
+}

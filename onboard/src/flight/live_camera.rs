@@ -122,12 +122,7 @@ impl LiveCamera {
             Some(msg) => match msg.view() {
                 gst::MessageView::Error(e) => Err(camera_error(
                     &self.description,
-                    format!(
-                        "does not start: {} says {}",
-                        e.src()
-                            .map_or_else(|| "an element".to_owned(), |s| s.name().to_string()),
-                        e.error()
-                    ),
+                    format!("does not start: {}", element_error(e)),
                 )),
                 _ => Ok(()),
             },
@@ -148,12 +143,7 @@ impl LiveCamera {
         };
         while let Some(msg) = bus.pop_filtered(&[gst::MessageType::Error, gst::MessageType::Eos]) {
             let why = match msg.view() {
-                gst::MessageView::Error(e) => format!(
-                    "{} says {}",
-                    e.src()
-                        .map_or_else(|| "an element".to_owned(), |s| s.name().to_string()),
-                    e.error()
-                ),
+                gst::MessageView::Error(e) => element_error(e),
                 _ => "end of stream".to_owned(),
             };
             let mut latest = lock(&self.latest);
@@ -162,6 +152,13 @@ impl LiveCamera {
                 latest.ended = Some(why);
             }
         }
+    }
+
+    /// `t_ns` on the camera's own clock as the caller's clock reads it, the caller's clock
+    /// reading `now_ns` at this instant.
+    fn on_callers_clock(&self, t_ns: u64, now_ns: u64) -> u64 {
+        let offset = i128::from(now_ns) - i128::from(self.clock.now_ns());
+        u64::try_from((i128::from(t_ns) + offset).max(0)).unwrap_or(u64::MAX)
     }
 
     /// Frames that arrived, frames of an unexpected format, and why the stream ended.
@@ -215,6 +212,14 @@ fn on_sample(sink: &gst_app::AppSink, latest: &Mutex<Latest>, clock: &RealClock)
     }
 }
 
+/// "ELEMENT says ERROR", for an error message on the bus.
+fn element_error(e: &gst::message::Error) -> String {
+    let element = e
+        .src()
+        .map_or_else(|| "an element".to_owned(), |s| s.name().to_string());
+    format!("{element} says {}", e.error())
+}
+
 fn sample_to_rgb(sample: &gst::Sample) -> Result<(u32, u32, Vec<u8>), String> {
     let caps = sample.caps().ok_or("a sample without caps")?;
     let info = gst_video::VideoInfo::from_caps(caps).map_err(|e| format!("caps {caps}: {e}"))?;
@@ -255,9 +260,7 @@ impl ImageSource for LiveCamera {
         let Some(mut frame) = latest.frame.take() else {
             return Ok(None);
         };
-        // The camera's clock onto the caller's: the same instant read on both.
-        let offset = now_ns as i128 - self.clock.now_ns() as i128;
-        frame.t_ns = (frame.t_ns as i128 + offset).max(0) as u64;
+        frame.t_ns = self.on_callers_clock(frame.t_ns, now_ns);
         Ok(Some(frame))
     }
 
@@ -272,11 +275,8 @@ impl ImageSource for LiveCamera {
     }
 
     fn silent_for_ns(&self, now_ns: u64) -> Option<u64> {
-        let latest = lock(&self.latest);
-        let offset = now_ns as i128 - self.clock.now_ns() as i128;
-        let last = latest
-            .arrived_ns
-            .map_or(0, |t| (t as i128 + offset).max(0) as u64);
+        let arrived_ns = lock(&self.latest).arrived_ns;
+        let last = arrived_ns.map_or(0, |t| self.on_callers_clock(t, now_ns));
         Some(now_ns.saturating_sub(last))
     }
 }

@@ -44,7 +44,7 @@ pub use image::{ImageEncoder, PatchFeatures, RgbImage};
 pub use minilm::MiniLmEncoder;
 #[cfg(feature = "tract")]
 pub use model_file::{
-    FETCH_HINT, ModelFile, candidates, check_model_file, data_dir, locate, sha256_file,
+    FETCH_HINT, ModelFile, candidates, check_model_file, data_dir, locate, sha256_file, sha256_hex,
 };
 pub use text::{TextEncoder, cosine, l2_normalize};
 #[cfg(feature = "tract")]
