@@ -49,4 +49,10 @@ if [[ ! -d "$peers/mavsdk" ]]; then
     echo "setup: installing mavsdk into $peers"
     PIP_ROOT_USER_ACTION=ignore python3 -m pip install --quiet --disable-pip-version-check --target "$peers" "mavsdk==4.1.0"
 fi
+# cyclonedds (Eclipse Cyclone DDS's C library in a wheel), the ROS 2 peer of `--ros2`'s test:
+# a DDS participant that is not RustDDS, with the ROS message types declared on its side.
+if [[ ! -d "$peers/cyclonedds" ]]; then
+    echo "setup: installing cyclonedds into $peers"
+    PIP_ROOT_USER_ACTION=ignore python3 -m pip install --quiet --disable-pip-version-check --target "$peers" "cyclonedds==11.0.1"
+fi
 echo "setup: done"

@@ -63,12 +63,12 @@ fn sim_and_fly_wire_the_same_mission_graph() {
 
     let text: Arc<dyn TextEncoder> = Arc::new(FlatText(8));
     let sim = prepare_mission(&setup, Arc::clone(&text), &mut RunOptions::default()).unwrap();
-    let options = FlightOptions {
+    let mut options = FlightOptions {
         plan,
         mavlink: Some("udpout:127.0.0.1:9".to_owned()),
         ..FlightOptions::default()
     };
-    let fly = prepare_flight(config, text, Box::new(NoFrames), &options).unwrap();
+    let fly = prepare_flight(config, text, Box::new(NoFrames), &mut options).unwrap();
 
     // The link is the flight platform's endpoint (the simulator's only with --mavlink).
     let sim_shape = shape(&sim.built.tasks);

@@ -7,4 +7,7 @@ pub enum OnboardError {
     /// The task graph could not be built or run.
     #[error(transparent)]
     Runtime(#[from] halo_runtime::RuntimeError),
+    /// The ROS 2 node could not join the graph (`ros2.KEY` names the setting involved).
+    #[error("ROS 2: {0}")]
+    Ros2(String),
 }

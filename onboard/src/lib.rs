@@ -18,16 +18,19 @@ pub mod graph;
 mod platform;
 mod reconstruction;
 mod record;
+#[cfg(feature = "ros2")]
+pub mod ros2;
 mod state;
 
 pub use error::OnboardError;
 pub use frames::{Captured, FixRecord, Observation};
 pub use graph::{Built, ErrorSlot, MISSION_GRAPH, Release, TaskDecl, WiredTask, build};
 pub use platform::{
-    Camera, Endpoints, GeometrySource, Perception, Platform, ProgressHook, Reconstructed, Vehicle,
+    Bridge, Camera, Endpoints, GeometrySource, Perception, Platform, ProgressHook, Reconstructed,
+    Vehicle,
 };
 pub use reconstruction::{ImageFrame, Reconstruction};
 pub use record::{LogSummary, MissionLog};
 pub use state::{
-    FrameCounts, Hold, MissionState, TaskEndHook, TaskOutcome, nadir_world_from_camera,
+    FrameCounts, Hold, MissionState, TaskEndHook, TaskOutcome, TaskQueued, nadir_world_from_camera,
 };

@@ -116,6 +116,26 @@ pub trait Vehicle<P: Platform>: Send {
     ) -> Result<(), P::Error>;
 }
 
+/// The `ros2` task's endpoint: a graph outside the vehicle that watches the mission and may
+/// give it tasks (a ROS 2 node). Its own failures (a publish that did not go out) are its to
+/// count and log: they never stop the flight.
+pub trait Bridge<P: Platform>: Send {
+    /// One job: what changed goes out, tasks that came in are queued.
+    fn step(&mut self, state: &mut MissionState<P>, now_ns: u64) -> Result<(), P::Error>;
+
+    /// The run ended (`stop_reason`): the last maps and events go out.
+    fn finish(&mut self, state: &MissionState<P>, now_ns: u64, stop_reason: &str);
+
+    /// What it did, for the run's report.
+    fn report(&self) -> serde_json::Value;
+}
+
+impl<P: Platform> std::fmt::Debug for dyn Bridge<P> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Bridge")
+    }
+}
+
 /// Called by the monitor task with the state and the time, for people.
 pub type ProgressHook<P> = Box<dyn FnMut(&MissionState<P>, u64) + Send>;
 
@@ -129,6 +149,8 @@ pub struct Endpoints<P: Platform> {
     pub link: Option<Arc<Mutex<FlightLink>>>,
     /// The flight recorder.
     pub recorder: Option<MissionLog>,
+    /// A ROS 2 node (`--ros2`).
+    pub bridge: Option<Box<dyn Bridge<P>>>,
     /// Called by the monitor task with the state, for people.
     pub progress: Option<ProgressHook<P>>,
     /// Set (by a SIGINT / SIGTERM handler) to end the run early.
@@ -140,6 +162,7 @@ impl<P: Platform> std::fmt::Debug for Endpoints<P> {
         f.debug_struct("Endpoints")
             .field("link", &self.link.is_some())
             .field("recorder", &self.recorder.is_some())
+            .field("bridge", &self.bridge.is_some())
             .finish_non_exhaustive()
     }
 }

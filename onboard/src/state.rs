@@ -65,6 +65,17 @@ pub struct TaskOutcome {
     pub ended_s: f64,
 }
 
+/// What became of a task given while the mission runs (from a ROS 2 task topic).
+#[derive(Debug, Clone, PartialEq)]
+pub enum TaskQueued {
+    /// Queued as task `number` (1-based), after those still open.
+    After { number: usize },
+    /// The mission was waiting for a task: task `number` began at once.
+    Started { number: usize },
+    /// Not taken, and why.
+    Refused(String),
+}
+
 /// Called with the state and the task index when a task ends (the simulator writes its
 /// snapshots).
 pub type TaskEndHook<P> = Box<dyn FnMut(&MissionState<P>, usize) + Send>;
@@ -99,6 +110,8 @@ pub struct MissionState<P: Platform> {
     time_limit_ns: Option<u64>,
     /// Nothing is mapped until the vehicle has moved (learned geometry's first batch).
     needs_motion_to_start: bool,
+    /// With its tasks done the mission hovers and waits for another, until the time limit.
+    await_tasks: bool,
     pub on_task_end: Option<TaskEndHook<P>>,
     pub platform: P,
 }
@@ -158,6 +171,7 @@ impl<P: Platform> MissionState<P> {
             hold: None,
             time_limit_ns: None,
             needs_motion_to_start: false,
+            await_tasks: false,
             on_task_end: None,
             platform,
         }
@@ -173,6 +187,46 @@ impl<P: Platform> MissionState<P> {
     pub fn with_motion_to_start(mut self, needed: bool) -> Self {
         self.needs_motion_to_start = needed;
         self
+    }
+
+    /// With its tasks done the mission waits for one from `queue_task` instead of ending.
+    pub fn with_await_tasks(mut self, awaits: bool) -> Self {
+        self.await_tasks = awaits;
+        self
+    }
+
+    /// Every task in words, the mission's own and those queued since.
+    pub fn tasks(&self) -> &[String] {
+        &self.tasks
+    }
+
+    /// `text` after the open tasks, as the mission file's next task would be; begun at once
+    /// when the mission is waiting for one. Text the encoder cannot embed is refused here,
+    /// before it can stop a task from beginning.
+    pub fn queue_task(&mut self, text: &str, now_ns: u64) -> Result<TaskQueued, P::Error> {
+        let text = text.trim();
+        if text.is_empty() {
+            return Ok(TaskQueued::Refused("an empty task".to_owned()));
+        }
+        if let Some(reason) = &self.finished {
+            return Ok(TaskQueued::Refused(format!(
+                "the mission has ended ({reason})"
+            )));
+        }
+        if let Err(e) = self.text.embed(text) {
+            return Ok(TaskQueued::Refused(format!(
+                "the text encoder refused it: {e}"
+            )));
+        }
+        let waiting = self.task_index == self.tasks.len();
+        self.tasks.push(text.to_owned());
+        let number = self.tasks.len();
+        tracing::info!(task = %text, "task {number} queued");
+        if waiting {
+            self.start_task(number - 1, now_ns)?;
+            return Ok(TaskQueued::Started { number });
+        }
+        Ok(TaskQueued::After { number })
     }
 
     pub fn task(&self) -> Option<&str> {
@@ -195,7 +249,12 @@ impl<P: Platform> MissionState<P> {
         self.task_index = index;
         let Some(text) = self.tasks.get(index).cloned() else {
             self.termination = None;
-            self.finished = Some("mission complete".to_owned());
+            if self.await_tasks {
+                self.set_route(Vec::new());
+                tracing::info!("all tasks done: waiting for another on the task topic");
+            } else {
+                self.finished = Some("mission complete".to_owned());
+            }
             return Ok(());
         };
         self.termination = self.platform.begin_task(index, &text, now_ns)?;

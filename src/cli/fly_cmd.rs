@@ -55,6 +55,10 @@ pub struct FlyArgs {
     /// Do not write the MCAP log.
     #[arg(long)]
     pub no_record: bool,
+    /// Join a ROS 2 graph as a node (the [ros2] config: domain, names, topics): maps, pose,
+    /// TF, route and events out; tasks in on the task topic.
+    #[arg(long)]
+    pub ros2: bool,
 }
 
 /// The replay, or the live camera (started here: a pipeline that does not start is refused
@@ -101,6 +105,8 @@ pub enum ClockArg {
     Virtual,
 }
 
+use super::ros2::Stamps;
+
 pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
     let config = HaloConfig::load(&args.configs)?;
     let source = image_source(args)?;
@@ -130,6 +136,11 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
             (Some(path), _) => Some(path.clone()),
             (None, Some(dir)) => Some(dir.join("flight.mcap")),
             (None, None) => Some(PathBuf::from("out/flights/fly.mcap")),
+        },
+        bridge: match (args.ros2, args.clock) {
+            (false, _) => None,
+            (true, ClockArg::Real) => Some(super::ros2::open(&config.ros2, Stamps::Wall)?),
+            (true, ClockArg::Virtual) => Some(super::ros2::open(&config.ros2, Stamps::Simulated)?),
         },
     };
     let report = run_flight(&config, text, source, options)

@@ -8,6 +8,7 @@ pub mod logging;
 mod missions;
 mod models_cmd;
 mod recon_cmd;
+mod ros2;
 mod runtime_cmd;
 mod sim_cmd;
 pub mod vulkan_env;

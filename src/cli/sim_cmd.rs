@@ -95,6 +95,11 @@ pub struct RunArgs {
     /// for `halo fly --replay DIR --plan DIR/area.plan`.
     #[arg(long)]
     pub save_replay: Option<PathBuf>,
+    /// Join a ROS 2 graph as a node (the [ros2] config: domain, names, topics): maps, pose,
+    /// TF, route, events and /clock out, tasks in on the task topic; the run is then paced
+    /// to real time.
+    #[arg(long)]
+    pub ros2: bool,
 }
 
 /// Where a mission's MCAP log goes (None with --no-record).
@@ -276,6 +281,14 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
                     d.clone()
                 }
             }),
+            bridge: if args.ros2 {
+                Some(super::ros2::open(
+                    &setup.halo.ros2,
+                    super::ros2::Stamps::Simulated,
+                )?)
+            } else {
+                None
+            },
         };
         eprintln!(
             "mission {}: world {} seed {}, planner {}",

@@ -27,7 +27,7 @@ use super::perception::FlightPerception;
 use super::replay::ImageSource;
 use crate::OnboardError;
 use crate::graph;
-use crate::platform::Endpoints;
+use crate::platform::{Bridge, Endpoints};
 use crate::reconstruction::Reconstruction;
 use crate::record::{LogSummary, MissionLog};
 use crate::state::{FrameCounts, MissionState, TaskOutcome};
@@ -67,6 +67,8 @@ pub struct FlightOptions {
     pub out_dir: Option<PathBuf>,
     /// The flight recorder's MCAP log.
     pub record: Option<PathBuf>,
+    /// A ROS 2 node (`--ros2`); it stays `ros2.linger_s` after the end for late subscribers.
+    pub bridge: Option<Box<dyn Bridge<FlightBody>>>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -89,6 +91,9 @@ pub struct FlightReport {
     pub stop_reason: String,
     pub flight_log: Option<LogSummary>,
     pub deadlines: DeadlineReport,
+    /// What the ROS 2 node did (with `--ros2`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ros2: Option<serde_json::Value>,
 }
 
 fn fence_of(plan: &Plan, config: &HaloConfig) -> Fence {
@@ -165,9 +170,9 @@ pub fn run_flight(
     config: &HaloConfig,
     text: Arc<dyn TextEncoder>,
     source: Box<dyn ImageSource>,
-    options: FlightOptions,
+    mut options: FlightOptions,
 ) -> Result<FlightReport, OnboardError> {
-    let prepared = prepare_flight(config, text, source, &options)?;
+    let prepared = prepare_flight(config, text, source, &mut options)?;
     fly(config, prepared, &options)
 }
 
@@ -176,7 +181,7 @@ pub fn prepare_flight(
     config: &HaloConfig,
     text: Arc<dyn TextEncoder>,
     source: Box<dyn ImageSource>,
-    options: &FlightOptions,
+    options: &mut FlightOptions,
 ) -> Result<PreparedFlight, OnboardError> {
     let wall = Stopwatch::start();
     if config.geometry.model.backend != F3drBackend::Tract {
@@ -273,7 +278,8 @@ pub fn prepare_flight(
         tasks,
         FlightBody::new(&config.mission),
     )
-    .with_motion_to_start(true);
+    .with_motion_to_start(true)
+    .with_await_tasks(options.bridge.is_some() && config.ros2.await_tasks);
     state.start_task(0, 0)?;
     let link = match &options.mavlink {
         Some(url) => {
@@ -319,6 +325,7 @@ pub fn prepare_flight(
         }),
         link: link.clone(),
         recorder,
+        bridge: options.bridge.take(),
         progress: None,
         interrupt: options.interrupt.clone(),
     };
@@ -402,6 +409,13 @@ fn fly(
         Some(log) => Some(log.finish(&*s, end_ns, &deadlines, &log_stop)?),
         None => None,
     };
+    let mut bridge = built
+        .bridge
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some(bridge) = bridge.as_mut() {
+        bridge.finish(&*s, end_ns, &log_stop);
+    }
     if let Some(e) = error {
         return Err(e);
     }
@@ -432,9 +446,14 @@ fn fly(
         stop_reason,
         flight_log,
         deadlines,
+        ros2: bridge.as_ref().map(|b| b.report()),
     };
     if let Some(dir) = &options.out_dir {
         write_outputs(dir, &report, &fence, config.vehicle.altitude_m)?;
+    }
+    if bridge.is_some() {
+        // Late subscribers (RViz2 started after the flight) still get the latched maps.
+        halo_runtime::RealClock::new().sleep_until((config.ros2.linger_s * 1e9) as u64);
     }
     Ok(report)
 }

@@ -14,7 +14,7 @@ use halo_tasks::perception::PatchFeatures;
 
 use super::declare::{TaskDecl, decl};
 use crate::frames::{Captured, Observation};
-use crate::platform::{Endpoints, GeometrySource, Platform};
+use crate::platform::{Bridge, Endpoints, GeometrySource, Platform};
 use crate::record::MissionLog;
 use crate::state::MissionState;
 
@@ -36,6 +36,8 @@ pub struct Built<P: Platform> {
     pub queues: Vec<(&'static str, QueueSpec)>,
     pub geometry: Arc<Mutex<Box<dyn GeometrySource<P>>>>,
     pub recorder: Arc<Mutex<Option<MissionLog>>>,
+    /// The ROS 2 node, for the run's end.
+    pub bridge: Arc<Mutex<Option<Box<dyn Bridge<P>>>>>,
 }
 
 impl<P: Platform> std::fmt::Debug for Built<P> {
@@ -153,6 +155,7 @@ pub fn build<P: Platform>(
         mut vehicle,
         link,
         recorder,
+        bridge,
         mut progress,
         interrupt,
     } = endpoints;
@@ -200,6 +203,7 @@ pub fn build<P: Platform>(
     let camera_done = Arc::new(AtomicBool::new(false));
     let geometry = Arc::new(Mutex::new(geometry));
     let recorder = Arc::new(Mutex::new(recorder));
+    let bridge = Arc::new(Mutex::new(bridge));
 
     // camera: a frame for each release the motion gate passes.
     {
@@ -439,6 +443,18 @@ pub fn build<P: Platform>(
             });
         })?;
     }
+    // ros2: the mission out to a ROS 2 graph, tasks in from it.
+    if lock(&bridge).is_some() {
+        let (shared, bridge) = (shared.clone(), Arc::clone(&bridge));
+        graph.periodic(wiring.spec("ros2")?, move |ctx: &mut JobContext<'_>| {
+            guarded(&shared, CostedTask::Ros2, ctx, |s, ctx| {
+                match lock(&bridge).as_mut() {
+                    Some(bridge) => bridge.step(s, ctx.release_ns()),
+                    None => Ok(()),
+                }
+            });
+        })?;
+    }
     // monitor: progress for people; an interrupt, or a drained pipeline after the camera's
     // last frame, ends the run.
     {
@@ -472,5 +488,6 @@ pub fn build<P: Platform>(
         queues,
         geometry,
         recorder,
+        bridge,
     })
 }

@@ -24,7 +24,8 @@ pub struct TaskDecl {
     /// on (the encoder; the reconstructor, whose batches take seconds onboard) and lock the
     /// state only to count.
     pub locks_state: bool,
-    /// Wired only when the platform supplies this endpoint (the link, the recorder).
+    /// Wired only when the platform supplies this endpoint (the link, the recorder, the
+    /// ROS 2 bridge).
     pub optional: bool,
 }
 
@@ -42,7 +43,7 @@ const fn task(name: &'static str, release: Release) -> TaskDecl {
 
 /// ARCHITECTURE.md's mission graph. Any task whose job starts a new task (a termination in
 /// relevance, the vehicle or a planner) also releases `relevance`, to rescore the whole map.
-pub const MISSION_GRAPH: [TaskDecl; 12] = [
+pub const MISSION_GRAPH: [TaskDecl; 13] = [
     TaskDecl {
         output: Some("frames"),
         ..task("camera", Release::Periodic)
@@ -85,6 +86,10 @@ pub const MISSION_GRAPH: [TaskDecl; 12] = [
     TaskDecl {
         optional: true,
         ..task("record", Release::Periodic)
+    },
+    TaskDecl {
+        optional: true,
+        ..task("ros2", Release::Periodic)
     },
     TaskDecl {
         locks_state: false,

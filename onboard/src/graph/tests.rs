@@ -73,6 +73,10 @@ impl Vehicle<Bare> for Still {
 }
 
 fn state(config: &HaloConfig) -> Arc<Mutex<MissionState<Bare>>> {
+    Arc::new(Mutex::new(mission(config)))
+}
+
+fn mission(config: &HaloConfig) -> MissionState<Bare> {
     let grid = GridGeometry {
         origin_x: -50.0,
         origin_y: -50.0,
@@ -81,17 +85,41 @@ fn state(config: &HaloConfig) -> Arc<Mutex<MissionState<Bare>>> {
         height: 100,
     };
     let core = MapCore::for_grid(config, grid, 64 * 48, &FlatText(4)).unwrap();
-    let s = MissionState::new(
+    MissionState::new(
         config.clone(),
         core,
         Arc::new(FlatText(4)),
         vec!["find a car".to_owned()],
         Bare,
-    );
-    Arc::new(Mutex::new(s))
+    )
+}
+
+/// A bridge that gives the mission one task on its first job, as a ROS 2 node would.
+struct GivesOneTask;
+
+impl crate::Bridge<Bare> for GivesOneTask {
+    fn step(&mut self, s: &mut MissionState<Bare>, now_ns: u64) -> Result<(), OnboardError> {
+        if s.tasks().len() == 1 {
+            s.queue_task("find the pool", now_ns)?;
+        }
+        Ok(())
+    }
+    fn finish(&mut self, _: &MissionState<Bare>, _: u64, _: &str) {}
+    fn report(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
 }
 
 fn wire(config: &HaloConfig, recorder: bool) -> Built<Bare> {
+    wire_on(config, &state(config), recorder)
+}
+
+/// The graph on `state`, with the optional endpoints (recorder, bridge) or without.
+fn wire_on(
+    config: &HaloConfig,
+    state: &Arc<Mutex<MissionState<Bare>>>,
+    optional: bool,
+) -> Built<Bare> {
     let dir = std::env::temp_dir().join(format!("halo-graph-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let fence = halo_tasks::link::Fence {
@@ -108,7 +136,7 @@ fn wire(config: &HaloConfig, recorder: bool) -> Built<Bare> {
         max_altitude_m: 120.0,
         margin_m: 5.0,
     };
-    let recorder = recorder
+    let recorder = optional
         .then(|| crate::MissionLog::create(&dir.join("graph.mcap"), "test", &fence, 1.0).unwrap());
     let endpoints = Endpoints {
         camera: Box::new(NoCamera),
@@ -117,16 +145,11 @@ fn wire(config: &HaloConfig, recorder: bool) -> Built<Bare> {
         vehicle: Box::new(Still),
         link: None,
         recorder,
+        bridge: optional.then(|| Box::new(GivesOneTask) as Box<dyn crate::Bridge<Bare>>),
         progress: None,
         interrupt: None,
     };
-    build(
-        config,
-        &state(config),
-        &Arc::new(Mutex::new(None)),
-        endpoints,
-    )
-    .unwrap()
+    build(config, state, &Arc::new(Mutex::new(None)), endpoints).unwrap()
 }
 
 #[test]
@@ -162,7 +185,50 @@ fn every_declared_task_is_wired_once_with_its_configured_timing() {
     let bare = wire(&config, false);
     let bare: BTreeSet<&str> = bare.tasks.iter().map(|t| t.decl.name).collect();
     let missing: Vec<&str> = expected.difference(&bare).copied().collect();
-    assert_eq!(missing, ["record"]);
+    assert_eq!(missing, ["record", "ros2"]);
+}
+
+#[test]
+fn the_bridge_task_runs_and_its_task_is_queued() {
+    let config = HaloConfig::default();
+    let shared = state(&config);
+    let built = wire_on(&config, &shared, true);
+    let mut scheduler = VirtualScheduler::new(built.graph, 2);
+    let report = scheduler.run_until(1_000_000_000);
+    let ros2 = report.tasks.iter().find(|t| t.name == "ros2").unwrap();
+    assert!(ros2.completions >= 9, "10 Hz: {ros2:?}");
+    let s = shared.lock().unwrap();
+    assert_eq!(s.tasks(), ["find a car", "find the pool"]);
+    assert_eq!(s.task(), Some("find a car"), "queued behind the open task");
+}
+
+#[test]
+fn a_task_is_refused_when_empty_or_late_and_begun_at_once_when_awaited() {
+    let config = HaloConfig::default();
+    let mut s = mission(&config).with_await_tasks(true);
+    assert_eq!(
+        s.queue_task("  ", 0).unwrap(),
+        crate::TaskQueued::Refused("an empty task".to_owned())
+    );
+    // Awaiting: the first task ends, the mission waits; a new task begins at once.
+    s.start_task(0, 0).unwrap();
+    s.end_task(true, "found", 1).unwrap();
+    assert_eq!(
+        (s.task(), &s.finished),
+        (None, &None),
+        "waiting, not finished"
+    );
+    assert_eq!(
+        s.queue_task("find the pool", 2).unwrap(),
+        crate::TaskQueued::Started { number: 2 }
+    );
+    assert_eq!(s.task(), Some("find the pool"));
+    // Once the mission has ended, nothing more is taken.
+    s.finished = Some("time limit".to_owned());
+    assert!(matches!(
+        s.queue_task("find a bench", 3).unwrap(),
+        crate::TaskQueued::Refused(_)
+    ));
 }
 
 #[test]

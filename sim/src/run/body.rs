@@ -221,12 +221,12 @@ impl Platform for SimBody {
         text: &str,
         now_ns: u64,
     ) -> Result<Option<Box<dyn Termination>>, SimError> {
-        let goals = self
-            .mission
-            .tasks
-            .get(index)
-            .map(|t| t.goals.clone())
-            .unwrap_or_default();
+        let goals = match self.mission.tasks.get(index) {
+            Some(task) => task.goals.clone(),
+            // A task given while flying (ROS 2): the classes its words name are its goals,
+            // so the oracle judges it as it would the mission file's.
+            None => goals_named_in(text, &self.world),
+        };
         let here = self.vehicle.odometry();
         let start = here.position_in_world.truncate();
         let mut goals_m = Vec::new();
@@ -303,4 +303,20 @@ impl Platform for SimBody {
             .get(index)
             .map(|r| format!("CR {:.3}, {:.1} m", r.cr, r.travelled_m))
     }
+}
+
+/// The world's classes every word of whose name (`blue_car`: blue, car) is a word of `text`.
+fn goals_named_in(text: &str, world: &World) -> Vec<String> {
+    let words: Vec<String> = text
+        .split(|c: char| !c.is_ascii_alphanumeric())
+        .filter(|w| !w.is_empty())
+        .map(str::to_ascii_lowercase)
+        .collect();
+    world
+        .classes_present()
+        .into_iter()
+        .map(|c| c.name())
+        .filter(|name| name.split('_').all(|part| words.iter().any(|w| w == part)))
+        .map(str::to_owned)
+        .collect()
 }

@@ -18,7 +18,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 
 use halo_kernels::GridGeometry;
-use halo_onboard::{Endpoints, GeometrySource, MissionLog, MissionState, Reconstruction};
+use halo_onboard::{Bridge, Endpoints, GeometrySource, MissionLog, MissionState, Reconstruction};
 use halo_runtime::{DeadlineReport, RealClock, Stopwatch, VirtualScheduler};
 use halo_tasks::config::GeometrySource as GeometryKind;
 use halo_tasks::geometry::Reconstructor;
@@ -29,7 +29,7 @@ use halo_tasks::perception::TextEncoder;
 pub use body::{EstimateErrorReport, SimBody};
 pub use halo_tasks::record::topics;
 pub use progress::{Progress, ProgressSink};
-pub use result::{FlightLog, MissionResult, TaskResult, competitive_ratio};
+pub use result::{FlightLog, MapGrid, MissionResult, TaskResult, competitive_ratio};
 pub use snapshot::render_snapshot;
 
 use crate::camera::NadirCamera;
@@ -60,6 +60,9 @@ pub struct RunOptions {
     /// Save the camera's frames and GPS fixes here, with the world's fence as `area.plan`:
     /// a sequence `halo fly --replay` plays back.
     pub save_replay: Option<PathBuf>,
+    /// A ROS 2 node (`--ros2`): the run is then paced to the wall clock, as RViz2 and
+    /// other nodes expect, and it stays `ros2.linger_s` after the end for late subscribers.
+    pub bridge: Option<Box<dyn Bridge<SimBody>>>,
 }
 
 impl std::fmt::Debug for RunOptions {
@@ -70,6 +73,7 @@ impl std::fmt::Debug for RunOptions {
             .field("record", &self.record)
             .field("mavlink", &self.mavlink)
             .field("save_replay", &self.save_replay)
+            .field("bridge", &self.bridge.is_some())
             .finish_non_exhaustive()
     }
 }
@@ -191,7 +195,8 @@ pub fn prepare_mission(
         .collect();
     let mut state = MissionState::new(config.clone(), core, text, tasks, body)
         .with_time_limit((config.mission.time_limit_s * 1e9) as u64)
-        .with_motion_to_start(geometry_source.needs_motion_to_start());
+        .with_motion_to_start(geometry_source.needs_motion_to_start())
+        .with_await_tasks(options.bridge.is_some() && config.ros2.await_tasks);
     if let Some(dir) = &options.out_dir {
         std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
             path: dir.clone(),
@@ -247,6 +252,7 @@ pub fn prepare_mission(
         vehicle: Box::new(endpoints::SimVehicle::default()),
         link: flight_link.clone(),
         recorder,
+        bridge: options.bridge.take(),
         progress: Some(Box::new(move |s: &SimState, now_ns: u64| {
             progress(&Progress::of(s, now_ns));
         })),
@@ -284,7 +290,8 @@ fn simulate(
     let mut scheduler = VirtualScheduler::new(built.graph, config.runtime.virtual_cores as usize);
     // One period past the limit, so the vehicle task sees the limit and ends the mission.
     let end_ns = ((config.mission.time_limit_s + 1.0) * 1e9) as u64;
-    let deadlines = if options.mavlink.is_some() {
+    let has_bridge = lock(&built.bridge).is_some();
+    let deadlines = if options.mavlink.is_some() || has_bridge {
         run_paced(&mut scheduler, end_ns)
     } else {
         scheduler.run_until(end_ns)
@@ -314,6 +321,9 @@ fn simulate(
                 })
         })
         .transpose()?;
+    if let Some(bridge) = lock(&built.bridge).as_mut() {
+        bridge.finish(&*s, scheduler.now_ns(), &stop_reason);
+    }
     if let Some(mut writer) = replay
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner)
@@ -335,7 +345,7 @@ fn simulate(
         seed: setup.sim.seed,
         planner: planner_name,
         success: !tasks.is_empty()
-            && tasks.len() == config.mission.tasks.len()
+            && tasks.len() >= config.mission.tasks.len()
             && tasks.iter().all(|t| t.success),
         mean_cr,
         travelled_m: body.vehicle.odometry().distance_travelled_m,
@@ -353,6 +363,13 @@ fn simulate(
         kernel_backend,
         cost_profile: config.runtime.cost_profile.name().to_owned(),
         trajectory_m: body.trajectory.clone(),
+        estimated_path_m: polyline_m(&s.trajectory),
+        route_left_m: polyline_m(
+            &s.here_m
+                .into_iter()
+                .chain(s.route.iter().copied())
+                .collect::<Vec<_>>(),
+        ),
         deadlines,
         stop_reason,
         flight_log,
@@ -366,10 +383,24 @@ fn simulate(
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner)
             .report(),
+        map: {
+            let g = s.core.map.geometry();
+            MapGrid {
+                origin_m: [g.origin_x, g.origin_y],
+                cell_size_m: g.cell_size,
+                width: g.width,
+                height: g.height,
+            }
+        },
+        ros2: lock(&built.bridge).as_ref().map(|b| b.report()),
     };
     if let Some(dir) = &options.out_dir {
         write_png(&render_snapshot(&s), &dir.join("final_map.png"))?;
         crate::export::write_json(&dir.join("result.json"), &result)?;
+    }
+    if has_bridge {
+        // Late subscribers (a peer, RViz2 started after the run) still get the latched maps.
+        RealClock::new().sleep_until((config.ros2.linger_s * 1e9) as u64);
     }
     Ok(result)
 }
@@ -389,6 +420,17 @@ fn run_paced(scheduler: &mut VirtualScheduler, end_ns: u64) -> DeadlineReport {
         wall.sleep_until(t);
     }
     scheduler.report()
+}
+
+fn polyline_m(points: &[[f32; 2]]) -> f64 {
+    points
+        .windows(2)
+        .map(|w| f64::from((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])))
+        .sum()
+}
+
+fn lock<T: ?Sized>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 fn write_png(image: &image::RgbImage, path: &Path) -> Result<(), SimError> {

@@ -58,6 +58,11 @@ pub struct MissionResult {
     pub cost_profile: String,
     /// Where the vehicle flew, a point per metre (world x, y).
     pub trajectory_m: Vec<[f32; 2]>,
+    /// The length of the path the estimate flew (what the map, the planner and a ROS 2
+    /// subscriber see; longer than `travelled_m` by the GPS noise).
+    pub estimated_path_m: f64,
+    /// The route left to fly at the end: the estimate's position, then the waypoints.
+    pub route_left_m: f64,
     pub deadlines: halo_runtime::DeadlineReport,
     /// Why the run ended: "mission complete", the time limit, an interrupt, an error.
     pub stop_reason: String,
@@ -70,6 +75,20 @@ pub struct MissionResult {
     /// sources, ICP kept and rejected, GPS priors accepted, rejected and missing.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub geometry: Option<halo_tasks::geometry::GeometryReport>,
+    /// The map's grid: what a ROS 2 subscriber's OccupancyGrid must agree with.
+    pub map: MapGrid,
+    /// What the ROS 2 node did (with `--ros2`): messages, publish cost, tasks taken.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ros2: Option<serde_json::Value>,
+}
+
+/// The map's cells: origin (south-west corner) and size.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MapGrid {
+    pub origin_m: [f32; 2],
+    pub cell_size_m: f32,
+    pub width: u32,
+    pub height: u32,
 }
 
 /// CR as HALO scores it: optimal over travelled, a failed task 0. A task that began within

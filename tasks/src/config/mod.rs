@@ -18,6 +18,7 @@ mod mission;
 mod perception;
 mod planner;
 mod recorder;
+mod ros2;
 mod runtime;
 
 use std::path::Path;
@@ -41,6 +42,7 @@ pub use perception::{
 };
 pub use planner::{PLANNERS, PlannerConfig};
 pub use recorder::RecorderConfig;
+pub use ros2::{Ros2Config, Ros2Topics};
 pub use runtime::{DemoConfig, DemoTask, RuntimeSection, SystemQueues, SystemTasks};
 
 use crate::ConfigError;
@@ -59,6 +61,7 @@ pub struct HaloConfig {
     pub mission: MissionConfig,
     pub link: LinkConfig,
     pub recorder: RecorderConfig,
+    pub ros2: Ros2Config,
     /// The simulator's own section, carried unparsed: its schema lives with the simulator
     /// (`halo_sim::config`), which reads it with [`HaloConfig::parse_section`]. Nothing that
     /// flies reads it.
@@ -84,6 +87,7 @@ impl Validate for HaloConfig {
         check.section("mission", &self.mission);
         check.section("link", &self.link);
         check.section("recorder", &self.recorder);
+        check.section("ros2", &self.ros2);
         if self.link.max_altitude_m < self.vehicle.altitude_m
             || self.link.min_altitude_m > self.vehicle.altitude_m
         {

@@ -86,11 +86,12 @@ pub struct SystemTasks {
     pub link: TaskTiming,
     pub monitor: TaskTiming,
     pub record: TaskTiming,
+    pub ros2: TaskTiming,
 }
 
 impl SystemTasks {
     /// Every task with its config name, in graph order.
-    pub fn all(&self) -> [(&'static str, &TaskTiming); 12] {
+    pub fn all(&self) -> [(&'static str, &TaskTiming); 13] {
         [
             ("camera", &self.camera),
             ("perceive", &self.perceive),
@@ -104,6 +105,7 @@ impl SystemTasks {
             ("link", &self.link),
             ("monitor", &self.monitor),
             ("record", &self.record),
+            ("ros2", &self.ros2),
         ]
     }
 }
@@ -126,6 +128,8 @@ impl Default for SystemTasks {
             monitor: TaskTiming::periodic(1000.0),
             // The flight recorder samples poses at 5 Hz (GPS fixes are logged as they come).
             record: TaskTiming::periodic(200.0),
+            // The ROS 2 bridge: poses, TF and /clock at 10 Hz; the grids at ros2.map_period_s.
+            ros2: TaskTiming::periodic(100.0),
         }
     }
 }

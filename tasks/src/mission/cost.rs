@@ -20,6 +20,7 @@ pub enum CostedTask {
     Vehicle,
     Link,
     Record,
+    Ros2,
     Monitor,
 }
 
@@ -234,9 +235,11 @@ impl CostModel {
             CostedTask::Relevance => &self.relevance,
             CostedTask::GlobalPlan => &self.global_plan,
             CostedTask::LocalPlan => &self.local_plan,
-            CostedTask::Vehicle | CostedTask::Link | CostedTask::Record | CostedTask::Monitor => {
-                &self.housekeeping
-            }
+            CostedTask::Vehicle
+            | CostedTask::Link
+            | CostedTask::Record
+            | CostedTask::Ros2
+            | CostedTask::Monitor => &self.housekeeping,
         }
     }
 
