@@ -149,10 +149,14 @@ impl Transport for Udp {
                 }
                 Ok(n)
             }
+            // EINTR (a signal, e.g. the operator's first Ctrl-C) is no failure: nothing came.
             Err(e)
                 if matches!(
                     e.kind(),
-                    ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::ConnectionRefused
+                    ErrorKind::WouldBlock
+                        | ErrorKind::TimedOut
+                        | ErrorKind::ConnectionRefused
+                        | ErrorKind::Interrupted
                 ) =>
             {
                 Ok(0)
@@ -211,7 +215,7 @@ impl Transport for Serial {
             .map_err(|e| Error::Link(format!("serial:{}: {e}", self.path)))?;
         match self.port.read(buf) {
             Ok(n) => Ok(n),
-            Err(e) if e.kind() == ErrorKind::TimedOut => Ok(0),
+            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::Interrupted) => Ok(0),
             Err(e) => Err(Error::Link(format!("serial:{}: read: {e}", self.path))),
         }
     }

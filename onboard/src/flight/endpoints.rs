@@ -8,7 +8,7 @@ use halo_tasks::link::{FlightLink, Geodetic, LocalFrame};
 use halo_tasks::mapping::SemanticMap;
 use halo_tasks::mission::{RelevancyTermination, Termination};
 use halo_tasks::perception::PatchFeatures;
-use nalgebra::Vector3;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::replay::{ImageSource, SourceFrame};
 use crate::OnboardError;
@@ -81,6 +81,8 @@ pub(super) struct FlightCamera {
     /// Without an autopilot the frames' fixes are the vehicle's position.
     pub positions_from_fixes: bool,
     pub altitude_m: f64,
+    /// The autopilot: the vehicle's position and attitude at each frame's time.
+    pub link: Option<Arc<Mutex<FlightLink>>>,
 }
 
 impl FlightCamera {
@@ -125,6 +127,13 @@ impl Camera<FlightBody> for FlightCamera {
             return Ok(None);
         };
         s.counts.taken += 1;
+        // The state before the link, as everywhere.
+        let reported = self.link.as_ref().and_then(|link| {
+            let link = link
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            link.pose_at(frame.t_ns, now_ns)
+        });
         let mut gps_in_world = frame.fix.as_ref().map(|g| enu(&self.frame, g));
         let hint_position = match (frame.fix, gps_in_world) {
             (Some(fix), Some(p)) => {
@@ -144,13 +153,25 @@ impl Camera<FlightBody> for FlightCamera {
                 p
             }
             // A live camera's frames carry no fix: the autopilot's position (its EKF,
-            // GPS-fused) is the frame's, as the newest report at the frame.
-            _ if !self.positions_from_fixes && s.here_m.is_some() => {
-                let [x, y] = s.here_m.unwrap_or_default();
-                if !s.gate([x, y]) {
+            // GPS-fused) at the frame's time is the frame's.
+            _ if !self.positions_from_fixes && (reported.is_some() || s.here_m.is_some()) => {
+                let p = match &reported {
+                    Some(r) => enu(
+                        &self.frame,
+                        &Geodetic {
+                            lat_deg: r.position.lat_deg,
+                            lon_deg: r.position.lon_deg,
+                            alt_m: self.frame.origin().alt_m + r.position.relative_alt_m,
+                        },
+                    ),
+                    None => {
+                        let [x, y] = s.here_m.unwrap_or_default();
+                        Vector3::new(f64::from(x), f64::from(y), self.altitude_m)
+                    }
+                };
+                if !s.gate([p.x as f32, p.y as f32]) {
                     return Ok(None);
                 }
-                let p = Vector3::new(f64::from(x), f64::from(y), self.altitude_m);
                 gps_in_world = Some(p);
                 p
             }
@@ -162,13 +183,21 @@ impl Camera<FlightBody> for FlightCamera {
                 Vector3::new(f64::from(x), f64::from(y), self.altitude_m)
             }
         };
-        let world_from_camera_estimate = nadir_world_from_camera(hint_position);
-        // A replay carries no attitude: the recorder gets the position, level (not the
-        // camera's pose, which looks down).
-        s.estimated_world_from_body = Some(nalgebra::Isometry3::translation(
-            hint_position.x,
-            hint_position.y,
-            hint_position.z,
+        // The camera looks down and turns with the vehicle's heading (image top towards
+        // the nose); without ATTITUDE (a replay, an autopilot that does not send it) the
+        // pose is level and north-up.
+        let attitude = reported.as_ref().and_then(|r| r.attitude);
+        let heading = reported
+            .as_ref()
+            .and_then(|r| r.yaw)
+            .map(|yaw| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -f64::from(yaw)));
+        let mut world_from_camera_estimate = nadir_world_from_camera(hint_position);
+        if let Some(turn) = heading {
+            world_from_camera_estimate.rotation = turn * world_from_camera_estimate.rotation;
+        }
+        s.estimated_world_from_body = Some(Isometry3::from_parts(
+            Translation3::from(hint_position),
+            attitude.unwrap_or_else(UnitQuaternion::identity),
         ));
         Ok(Some(Captured {
             stamp_ns: frame.t_ns,

@@ -313,6 +313,7 @@ pub fn prepare_flight(
             frame: fence.frame,
             positions_from_fixes: link.is_none(),
             altitude_m: config.vehicle.altitude_m,
+            link: link.clone(),
         }),
         perception: Box::new(FlightPerception {
             encoder: Box::new(encoder),

@@ -14,6 +14,7 @@ use serde::Serialize;
 
 use super::Admitted;
 use super::health::{HealthEvent, LinkHealth, LinkState};
+use super::pose_history::{Attitude, PoseAt, PoseHistory};
 use super::upload::{MissionUpload, UploadSend, UploadStep};
 use super::wire::{Inbound, InboundCounts, InboundSigning, MavHeader, Outbound, Signer};
 use crate::config::{CommandMode, FailsafeAction, LinkConfig};
@@ -110,6 +111,10 @@ pub struct LinkStats {
     /// Milliseconds from MISSION_COUNT to the autopilot's MISSION_ACK, of the last upload
     /// that finished.
     pub last_upload_ms: Option<u64>,
+    /// Reads and writes the transport failed (an interrupted call, a serial port's EIO):
+    /// retried; only a transport that fails for seconds on end stops the run.
+    pub transport_errors: u64,
+    pub last_transport_error: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -148,6 +153,8 @@ pub struct AutopilotLink {
     /// A refused failsafe command is tried again, but no faster than the retry timeout.
     next_failsafe_ns: u64,
     last_position: Option<ReportedPosition>,
+    /// Recent positions and attitudes, for a frame's pose at its own time.
+    history: PoseHistory,
     stats: LinkStats,
     /// Frames to send, one per datagram on UDP.
     out: Vec<Vec<u8>>,
@@ -180,6 +187,7 @@ impl AutopilotLink {
             next_heartbeat_ns: 0,
             next_failsafe_ns: 0,
             last_position: None,
+            history: PoseHistory::default(),
             stats: LinkStats::default(),
             out: Vec::new(),
             received: Vec::new(),
@@ -189,6 +197,17 @@ impl AutopilotLink {
 
     pub fn stats(&self) -> &LinkStats {
         &self.stats
+    }
+
+    /// The vehicle at `t_ns` (this link's clock), from the reports around it.
+    pub fn pose_at(&self, t_ns: u64) -> Option<PoseAt> {
+        self.history.at(t_ns)
+    }
+
+    /// The I/O thread's transport failed once; it retries.
+    pub fn note_transport_error(&mut self, why: &str) {
+        self.stats.transport_errors += 1;
+        self.stats.last_transport_error = Some(why.to_owned());
     }
 
     pub fn inbound_counts(&self) -> &InboundCounts {
@@ -535,10 +554,16 @@ impl AutopilotLink {
             return;
         }
         match msg {
-            MavMessage::GLOBAL_POSITION_INT(p) => self.on_position(&p),
+            MavMessage::GLOBAL_POSITION_INT(p) => self.on_position(&p, now_ns),
             MavMessage::ATTITUDE(ATTITUDE_DATA {
                 roll, pitch, yaw, ..
-            }) => self.events.push(LinkEvent::Attitude { roll, pitch, yaw }),
+            }) => {
+                if [roll, pitch, yaw].iter().all(|a| a.is_finite()) {
+                    let attitude = Attitude { roll, pitch, yaw };
+                    self.history.push_attitude(now_ns, attitude);
+                }
+                self.events.push(LinkEvent::Attitude { roll, pitch, yaw });
+            }
             MavMessage::MISSION_CURRENT(m) => self.events.push(LinkEvent::MissionCurrent(m.seq)),
             MavMessage::MISSION_ITEM_REACHED(m) => {
                 self.events.push(LinkEvent::ItemReached(m.seq));
@@ -592,7 +617,7 @@ impl AutopilotLink {
         }
     }
 
-    fn on_position(&mut self, p: &GLOBAL_POSITION_INT_DATA) {
+    fn on_position(&mut self, p: &GLOBAL_POSITION_INT_DATA, now_ns: u64) {
         let position = ReportedPosition {
             time_boot_ms: p.time_boot_ms,
             lat_deg: f64::from(p.lat) * 1e-7,
@@ -600,6 +625,7 @@ impl AutopilotLink {
             relative_alt_m: f64::from(p.relative_alt) * 1e-3,
         };
         self.last_position = Some(position);
+        self.history.push_position(now_ns, position);
         self.events.push(LinkEvent::Position(position));
     }
 

@@ -11,6 +11,7 @@ use super::geodesy::{Enu, Geodetic};
 use super::graph::WaypointGraph;
 use super::health::LinkState;
 use super::io_thread::LinkIo;
+use super::pose_history::PoseAt;
 use super::wire::transport::Endpoint;
 use super::wire::{InboundCounts, Signer, SigningKey};
 use crate::config::{CommandMode, LinkConfig};
@@ -125,6 +126,14 @@ impl FlightLink {
     pub fn command_failsafe(&mut self) {
         let now_ns = self.io.now_ns();
         self.io.link().command_failsafe(now_ns);
+    }
+
+    /// The vehicle at `t_ns` on the caller's clock (whose time now is `now_ns`): the
+    /// autopilot's reports around it, interpolated.
+    pub fn pose_at(&self, t_ns: u64, now_ns: u64) -> Option<PoseAt> {
+        let link_now_ns = self.io.now_ns();
+        let back_ns = now_ns.saturating_sub(t_ns);
+        self.io.link().pose_at(link_now_ns.saturating_sub(back_ns))
     }
 
     /// Where the autopilot last said the vehicle is.

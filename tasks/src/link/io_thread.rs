@@ -26,6 +26,56 @@ const READ_BUFFER: usize = 64 * 1024;
 /// the heartbeat and the timeouts are looked at when the link is quiet.
 const WAIT: Duration = Duration::from_millis(2);
 
+/// After a failed read or write, this long before the next try.
+const RETRY_AFTER_NS: u64 = 50_000_000;
+/// A transport that fails this long with nothing getting through is gone: the run stops on
+/// it, and the autopilot's own link-loss failsafe acts. A shorter fault (an interrupted
+/// call, a USB serial adapter's EIO while it re-enumerates) is retried.
+const GIVE_UP_AFTER_NS: u64 = 5_000_000_000;
+
+/// The run of transport failures the I/O thread is in, if any.
+#[derive(Debug, Default)]
+struct Faults {
+    failing_since_ns: Option<u64>,
+    count: u64,
+}
+
+impl Faults {
+    /// Records `result`'s failure; `Err` once failures have lasted `GIVE_UP_AFTER_NS`.
+    fn check<T, E: Into<Error>>(
+        &mut self,
+        result: Result<T, E>,
+        link: &Mutex<AutopilotLink>,
+        clock: &RealClock,
+    ) -> Result<Option<T>, Error> {
+        match result {
+            Ok(value) => {
+                self.failing_since_ns = None;
+                Ok(Some(value))
+            }
+            Err(e) => {
+                let e: Error = e.into();
+                let now_ns = clock.now_ns();
+                let since = *self.failing_since_ns.get_or_insert(now_ns);
+                if now_ns - since >= GIVE_UP_AFTER_NS {
+                    return Err(e);
+                }
+                self.count += 1;
+                let why = e.to_string();
+                if self.count.is_power_of_two() {
+                    tracing::warn!(
+                        "link transport failed ({} so far), retrying: {why}",
+                        self.count
+                    );
+                }
+                lock(link).note_transport_error(&why);
+                clock.sleep_until(now_ns + RETRY_AFTER_NS);
+                Ok(None)
+            }
+        }
+    }
+}
+
 /// The running I/O thread and the state machine it shares with the link task.
 pub struct LinkIo {
     link: Arc<Mutex<AutopilotLink>>,
@@ -118,12 +168,16 @@ fn serve(
 ) -> Result<(), Error> {
     let mut buffer = vec![0; READ_BUFFER];
     let datagrams = transport.is_datagram();
+    let mut faults = Faults::default();
     while !stop.load(Ordering::Relaxed) {
         let queued = lock(link).take_output();
         for frame in queued {
-            transport.send(&frame)?;
+            // A frame that failed to go is lost; the link's retries resend what matters.
+            faults.check(transport.send(&frame), link, clock)?;
         }
-        let n = transport.recv(&mut buffer, WAIT)?;
+        let Some(n) = faults.check(transport.recv(&mut buffer, WAIT), link, clock)? else {
+            continue;
+        };
         let now_ns = clock.now_ns();
         let answer = {
             let mut link = lock(link);
@@ -138,8 +192,72 @@ fn serve(
             link.take_output()
         };
         for frame in answer {
-            transport.send(&frame)?;
+            faults.check(transport.send(&frame), link, clock)?;
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+    use crate::config::{CommandMode, FailsafeAction};
+    use crate::link::autopilot::LinkSettings;
+
+    /// A transport whose reads fail `failures` times, then go quiet.
+    struct Flaky {
+        failures: u32,
+    }
+
+    impl Transport for Flaky {
+        fn send(&mut self, _: &[u8]) -> Result<(), halo_wire::WireError> {
+            Ok(())
+        }
+        fn recv(&mut self, _: &mut [u8], _: Duration) -> Result<usize, halo_wire::WireError> {
+            if self.failures == 0 {
+                return Ok(0);
+            }
+            self.failures -= 1;
+            Err(halo_wire::WireError::Link(
+                "serial:/dev/ttyTHS1: read: EIO".to_owned(),
+            ))
+        }
+        fn describe(&self) -> String {
+            "flaky".to_owned()
+        }
+        fn is_datagram(&self) -> bool {
+            false
+        }
+    }
+
+    fn link() -> AutopilotLink {
+        AutopilotLink::new(LinkSettings {
+            mode: CommandMode::Reposition,
+            system_id: 1,
+            component_id: 191,
+            heartbeat_period_ns: 1_000_000_000,
+            heartbeat_timeout_ns: 3_000_000_000,
+            failsafe: FailsafeAction::Hold,
+            retry_timeout_ns: 1_500_000_000,
+            retries: 5,
+            signer: None,
+            require_signing: false,
+        })
+    }
+
+    #[test]
+    fn a_transport_that_fails_briefly_is_retried_not_fatal() {
+        let io = LinkIo::spawn(link(), Box::new(Flaky { failures: 3 })).unwrap();
+        let clock = RealClock::new();
+        clock.sleep_until(400_000_000);
+        assert!(
+            io.take_failure().is_none(),
+            "three failed reads end nothing"
+        );
+        let stats = io.link().stats().clone();
+        assert_eq!(stats.transport_errors, 3);
+        assert!(stats.last_transport_error.unwrap().contains("EIO"));
+    }
 }

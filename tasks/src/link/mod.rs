@@ -18,6 +18,8 @@ pub mod health;
 mod io_thread;
 pub mod plan;
 #[cfg(feature = "autopilot")]
+pub mod pose_history;
+#[cfg(feature = "autopilot")]
 pub mod upload;
 
 #[cfg(feature = "autopilot")]
@@ -36,6 +38,8 @@ pub use halo_wire::SigningKey;
 #[cfg(feature = "autopilot")]
 pub use health::{HealthEvent, LinkHealth, LinkState};
 pub use plan::{Plan, PlanWaypoint};
+#[cfg(feature = "autopilot")]
+pub use pose_history::{Attitude, PoseAt, PoseHistory};
 #[cfg(feature = "autopilot")]
 pub use upload::{MissionUpload, UploadSend, UploadStep};
 
