@@ -1,5 +1,6 @@
 //! halo on a ROS 2 graph (`--ros2`) against an independent peer: a Cyclone DDS participant
-//! in Python (tests/peers/ros2_peer.py) with the ROS 2 message types declared on its side.
+//! in Python (tests/peers/ros2_peer.py) with the ROS 2 message types declared on its side
+//! (tests/peers/ros2_msgs.py), and a camera and GPS publisher (tests/peers/ros2_camera.py).
 #![cfg(feature = "ros2")]
 #![allow(clippy::unwrap_used)]
 
@@ -12,9 +13,10 @@ use halo_sim::World;
 use halo_sim::config::SimSetup;
 use serde_json::Value;
 
-/// A domain of this test run's own, so runs side by side on one machine never meet.
+/// A domain of this test run's own (100..160, the camera test's 160..220), so runs side by
+/// side on one machine never meet.
 fn test_domain() -> u16 {
-    100 + (std::process::id() % 100) as u16
+    100 + (std::process::id() % 60) as u16
 }
 
 /// Where a blue car stands in PolyCity at seed 0: a mission that starts there finds its
@@ -96,6 +98,10 @@ fn a_ros2_peer_sees_the_mission_latched_and_gives_it_a_task() {
         stderr
     );
     let peer: Value = serde_json::from_slice(&peer.stdout).unwrap();
+    eprintln!(
+        "task round trip {} s, event latencies {} s, first messages at {}",
+        peer["task_ack_round_trip_s"], peer["event_latency_s"], peer["first_received_s"]
+    );
     let result: Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("result.json")).unwrap())
             .unwrap();
@@ -189,4 +195,90 @@ fn a_ros2_peer_sees_the_mission_latched_and_gives_it_a_task() {
     assert_eq!(ros2["tasks_received"], 1, "{ros2}");
     assert_eq!(ros2["publish_failures"], 0, "{ros2}");
     assert_eq!(ros2["domain_id"], domain, "{ros2}");
+}
+
+/// `halo fly --ros2-camera`'s source against a camera and GPS on the graph: frames of both
+/// kinds decode to the peer's pixels with a fix attached; each bad message is counted under
+/// its reason, and nothing stops the source.
+#[test]
+fn the_ros2_camera_takes_frames_and_fixes_and_counts_bad_messages() {
+    use halo_onboard::flight::ImageSource;
+    use halo_onboard::ros2::RosCamera;
+    use halo_runtime::{Clock, RealClock};
+    use halo_tasks::config::Ros2Config;
+
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    if !root.join(".py-peers/cyclonedds").is_dir() && std::env::var_os("CI").is_none() {
+        eprintln!("SKIPPED: .py-peers/cyclonedds absent (bash scripts/setup.sh)");
+        return;
+    }
+    let domain = test_domain() + 60;
+    let mut config = Ros2Config {
+        domain_id: Some(domain),
+        ..Ros2Config::default()
+    };
+    config.camera.image = "/cam/image_raw".to_owned();
+    let mut raw = RosCamera::open(&config).unwrap();
+    config.camera.image = "/cam/image_raw/compressed".to_owned();
+    config.camera.compressed = true;
+    config.node_name = "halo_compressed".to_owned();
+    let mut compressed = RosCamera::open(&config).unwrap();
+    let peer = Command::new("python3")
+        .arg(root.join("tests/peers/ros2_camera.py"))
+        .args(["--domain", &domain.to_string(), "--seconds", "3"])
+        .env("PYTHONPATH", root.join(".py-peers"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let clock = RealClock::new();
+    let (mut raw_frames, mut compressed_frames) = (Vec::new(), Vec::new());
+    // The camera task's 2 Hz and faster: both sources polled until the peer is done.
+    let mut next = 0;
+    for _ in 0..400 {
+        next += 50_000_000;
+        clock.sleep_until(next);
+        raw_frames.extend(raw.next_frame(clock.now_ns()).unwrap());
+        compressed_frames.extend(compressed.next_frame(clock.now_ns()).unwrap());
+        if next > 5_000_000_000 && raw.silent_for_ns(clock.now_ns()).unwrap() > 1_000_000_000 {
+            break;
+        }
+    }
+    let peer = peer.wait_with_output().unwrap();
+    assert!(
+        peer.status.success(),
+        "{}",
+        String::from_utf8_lossy(&peer.stderr)
+    );
+    let peer: Value = serde_json::from_slice(&peer.stdout).unwrap();
+    let rgb: Vec<u8> = peer["rgb"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap() as u8)
+        .collect();
+    for (kind, frames) in [("raw", &raw_frames), ("compressed", &compressed_frames)] {
+        assert!(frames.len() >= 5, "{kind}: {} frames", frames.len());
+        for f in frames {
+            assert_eq!((f.width, f.height), (8, 6), "{kind}");
+            assert_eq!(*f.rgb, rgb, "{kind}: the peer's pixels, as RGB");
+        }
+        assert!(
+            frames.iter().filter(|f| f.fix.is_some()).count() >= frames.len() / 2,
+            "{kind}"
+        );
+        let fix = frames.iter().find_map(|f| f.fix).unwrap();
+        assert!((fix.lat_deg - 39.95).abs() < 1e-9 && (fix.alt_m - 40.0).abs() < 1e-9);
+    }
+    let dropped = |c: &RosCamera, why: &str| c.counts().dropped.get(why).copied().unwrap_or(0);
+    assert_eq!(dropped(&raw, "encoding yuv422"), 1, "{:?}", raw.counts());
+    assert_eq!(dropped(&raw, "size"), 1, "{:?}", raw.counts());
+    assert_eq!(dropped(&raw, "no fix"), 1, "{:?}", raw.counts());
+    assert_eq!(
+        dropped(&compressed, "undecodable jpeg"),
+        1,
+        "{:?}",
+        compressed.counts()
+    );
+    assert!(raw.counts().frames as usize >= raw_frames.len());
 }

@@ -30,7 +30,11 @@ pub struct FlyArgs {
     #[arg(long)]
     pub task: Vec<String>,
     /// Replay a recorded sequence: images.csv, gps.csv and the images they list.
-    #[arg(long, required_unless_present = "camera", conflicts_with = "camera")]
+    #[arg(
+        long,
+        required_unless_present_any = ["camera", "ros2_camera"],
+        conflicts_with_all = ["camera", "ros2_camera"]
+    )]
     pub replay: Option<PathBuf>,
     /// A live camera: a GStreamer pipeline description, its source chain only (halo adds
     /// `videoconvert ! appsink`), e.g. `udpsrc port=5600 caps="application/x-rtp,
@@ -59,11 +63,22 @@ pub struct FlyArgs {
     /// TF, route and events out; tasks in on the task topic.
     #[arg(long)]
     pub ros2: bool,
+    /// Take the camera's frames (sensor_msgs/Image or CompressedImage) and the GPS fixes
+    /// (sensor_msgs/NavSatFix) from the ROS 2 graph: the topics in [ros2.camera].
+    #[arg(long, conflicts_with = "camera")]
+    pub ros2_camera: bool,
 }
 
 /// The replay, or the live camera (started here: a pipeline that does not start is refused
 /// before anything flies).
-fn image_source(args: &FlyArgs) -> anyhow::Result<Box<dyn ImageSource>> {
+fn image_source(args: &FlyArgs, config: &HaloConfig) -> anyhow::Result<Box<dyn ImageSource>> {
+    if args.ros2_camera {
+        anyhow::ensure!(
+            args.clock == ClockArg::Real,
+            "--ros2-camera is live: it flies on the real clock, not --clock virtual"
+        );
+        return super::ros2::camera(&config.ros2);
+    }
     if let Some(pipeline) = &args.camera {
         anyhow::ensure!(
             args.clock == ClockArg::Real,
@@ -109,7 +124,7 @@ use super::ros2::Stamps;
 
 pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
     let config = HaloConfig::load(&args.configs)?;
-    let source = image_source(args)?;
+    let source = image_source(args, &config)?;
     let text: Arc<dyn TextEncoder> =
         Arc::new(MiniLmEncoder::load(&config.perception.text_encoder)?);
     let interrupt = interrupt_flag();

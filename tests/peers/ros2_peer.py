@@ -1,6 +1,6 @@
 """An independent ROS 2 participant for halo's ROS 2 tests: Eclipse Cyclone DDS (the
 cyclonedds package, which bundles its C library), with the ROS 2 message types declared
-here from their .msg files, not from halo's code. It subscribes to everything halo publishes,
+from their .msg files in ros2_msgs.py, not from halo's code. It subscribes to everything halo publishes,
 gives it one task, and after the run ends subscribes once more to see the latched map.
 Prints a JSON report of what it received."""
 
@@ -9,163 +9,13 @@ import json
 import math
 import sys
 import time
-from dataclasses import dataclass
-
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float32, float64, int8, int32, sequence, uint8, uint32
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
-
-def dds(package, name):
-    return f"{package}::msg::dds_::{name}_"
-
-
-@dataclass
-class Time(IdlStruct, typename=dds("builtin_interfaces", "Time")):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclass
-class Header(IdlStruct, typename=dds("std_msgs", "Header")):
-    stamp: Time
-    frame_id: str
-
-
-@dataclass
-class Point(IdlStruct, typename=dds("geometry_msgs", "Point")):
-    x: float64
-    y: float64
-    z: float64
-
-
-@dataclass
-class Quaternion(IdlStruct, typename=dds("geometry_msgs", "Quaternion")):
-    x: float64
-    y: float64
-    z: float64
-    w: float64
-
-
-@dataclass
-class Pose(IdlStruct, typename=dds("geometry_msgs", "Pose")):
-    position: Point
-    orientation: Quaternion
-
-
-@dataclass
-class PoseStamped(IdlStruct, typename=dds("geometry_msgs", "PoseStamped")):
-    header: Header
-    pose: Pose
-
-
-@dataclass
-class Transform(IdlStruct, typename=dds("geometry_msgs", "Transform")):
-    translation: Point
-    rotation: Quaternion
-
-
-@dataclass
-class TransformStamped(IdlStruct, typename=dds("geometry_msgs", "TransformStamped")):
-    header: Header
-    child_frame_id: str
-    transform: Transform
-
-
-@dataclass
-class TFMessage(IdlStruct, typename=dds("tf2_msgs", "TFMessage")):
-    transforms: sequence[TransformStamped]
-
-
-@dataclass
-class MapMetaData(IdlStruct, typename=dds("nav_msgs", "MapMetaData")):
-    map_load_time: Time
-    resolution: float32
-    width: uint32
-    height: uint32
-    origin: Pose
-
-
-@dataclass
-class OccupancyGrid(IdlStruct, typename=dds("nav_msgs", "OccupancyGrid")):
-    header: Header
-    info: MapMetaData
-    data: sequence[int8]
-
-
-@dataclass
-class Path(IdlStruct, typename=dds("nav_msgs", "Path")):
-    header: Header
-    poses: sequence[PoseStamped]
-
-
-@dataclass
-class ColorRGBA(IdlStruct, typename=dds("std_msgs", "ColorRGBA")):
-    r: float32
-    g: float32
-    b: float32
-    a: float32
-
-
-@dataclass
-class CompressedImage(IdlStruct, typename=dds("sensor_msgs", "CompressedImage")):
-    header: Header
-    format: str
-    data: sequence[uint8]
-
-
-@dataclass
-class UVCoordinate(IdlStruct, typename=dds("visualization_msgs", "UVCoordinate")):
-    u: float32
-    v: float32
-
-
-@dataclass
-class MeshFile(IdlStruct, typename=dds("visualization_msgs", "MeshFile")):
-    filename: str
-    data: sequence[uint8]
-
-
-@dataclass
-class Marker(IdlStruct, typename=dds("visualization_msgs", "Marker")):
-    header: Header
-    ns: str
-    id: int32
-    type: int32
-    action: int32
-    pose: Pose
-    scale: Point
-    color: ColorRGBA
-    lifetime: Time
-    frame_locked: bool
-    points: sequence[Point]
-    colors: sequence[ColorRGBA]
-    texture_resource: str
-    texture: CompressedImage
-    uv_coordinates: sequence[UVCoordinate]
-    text: str
-    mesh_resource: str
-    mesh_file: MeshFile
-    mesh_use_embedded_materials: bool
-
-
-@dataclass
-class MarkerArray(IdlStruct, typename=dds("visualization_msgs", "MarkerArray")):
-    markers: sequence[Marker]
-
-
-@dataclass
-class String(IdlStruct, typename=dds("std_msgs", "String")):
-    data: str
-
-
-@dataclass
-class Clock(IdlStruct, typename=dds("rosgraph_msgs", "Clock")):
-    clock: Time
+from ros2_msgs import Clock, MarkerArray, OccupancyGrid, Path, PoseStamped, String, TFMessage
 
 
 SECOND = 1_000_000_000
@@ -247,6 +97,8 @@ def main():
     frontier_points = 0
     target_regions = 0
     task_sent_at = None
+    task_acked_at = None
+    latencies = []
     received_at = {}
     started = time.monotonic()
     run_ended = None
@@ -257,7 +109,12 @@ def main():
                 last[name] = sample
                 received_at.setdefault(name, time.monotonic() - started)
                 if name == "events":
-                    events.append(json.loads(sample.data))
+                    event = json.loads(sample.data)
+                    # Published (halo's wall clock) to taken here (the same machine's).
+                    latencies.append(time.time() - event["unix_s"])
+                    events.append(event)
+                    if event["event"] == "task_queued" and task_sent_at is not None:
+                        task_acked_at = time.monotonic() - started
                 elif name == "route":
                     route_lengths.append(path_length(sample))
                 elif name == "markers":
@@ -293,6 +150,12 @@ def main():
         "first_received_s": received_at,
         "events": events,
         "task_sent_s": task_sent_at,
+        # Events taken within 20 ms of each poll: an upper bound on publish-to-receipt.
+        "event_latency_s": sorted(latencies),
+        # Peer -> halo (read at its next 10 Hz job) -> peer: the round trip on loopback.
+        "task_ack_round_trip_s": (
+            task_acked_at - task_sent_at if task_acked_at is not None and task_sent_at is not None else None
+        ),
         "run_ended": run_ended is not None,
         "known_map": grid_summary(last["known_map"]) if "known_map" in last else None,
         "relevancy_map": grid_summary(last["relevancy_map"]) if "relevancy_map" in last else None,

@@ -3,11 +3,16 @@
 //! trajectory, markers, events) and takes tasks from a `std_msgs/String` topic; the `ros2`
 //! task of the mission graph drives it (ARCHITECTURE.md lists topics, types and QoS).
 
+mod camera;
 mod convert;
 mod events;
 mod msgs;
 mod node;
 
+pub use camera::{CameraCounts, RosCamera, raw_to_rgb};
 pub use events::Event;
-pub use msgs::{Clock, OccupancyGrid, RosMessage, StringMsg, Time};
+pub use msgs::{
+    Clock, CompressedImage, Header, Image, NavSatFix, NavSatStatus, OccupancyGrid, RosMessage,
+    StringMsg, Time,
+};
 pub use node::{BridgeCounts, RosNode, TimeBase};

@@ -215,3 +215,38 @@ pub struct Clock {
     pub clock: Time,
 }
 ros_message!(Clock, "rosgraph_msgs", "Clock");
+
+/// sensor_msgs/Image: a raw frame (halo takes rgb8, bgr8, rgba8, bgra8 and mono8).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Image {
+    pub header: Header,
+    pub height: u32,
+    pub width: u32,
+    pub encoding: String,
+    pub is_bigendian: u8,
+    pub step: u32,
+    #[serde(with = "serde_bytes")]
+    pub data: Vec<u8>,
+}
+ros_message!(Image, "sensor_msgs", "Image");
+ros_message!(CompressedImage, "sensor_msgs", "CompressedImage");
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct NavSatStatus {
+    /// -1 no fix, 0 fix, 1 SBAS, 2 GBAS.
+    pub status: i8,
+    pub service: u16,
+}
+
+/// sensor_msgs/NavSatFix: WGS84 degrees, altitude in metres above the ellipsoid.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct NavSatFix {
+    pub header: Header,
+    pub status: NavSatStatus,
+    pub latitude: f64,
+    pub longitude: f64,
+    pub altitude: f64,
+    pub position_covariance: [f64; 9],
+    pub position_covariance_type: u8,
+}
+ros_message!(NavSatFix, "sensor_msgs", "NavSatFix");

@@ -6,6 +6,7 @@
 
 use halo_runtime::Stopwatch;
 use halo_tasks::config::Ros2Config;
+use halo_tasks::mission::Work;
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
@@ -114,6 +115,14 @@ fn full_name(namespace: &str, topic: &str) -> String {
 /// The domain: the config's, else `ROS_DOMAIN_ID`, else 0.
 fn domain_id(config: &Ros2Config) -> Result<u16, OnboardError> {
     if let Some(id) = config.domain_id {
+        // Checked at load, but a config built in code is not: RustDDS's port arithmetic
+        // overflows past 232.
+        if id > 232 {
+            return Err(ros2_error(
+                "domain_id",
+                format!("expected 0..=232, got {id}"),
+            ));
+        }
         return Ok(id);
     }
     match std::env::var("ROS_DOMAIN_ID") {
@@ -127,6 +136,38 @@ fn domain_id(config: &Ros2Config) -> Result<u16, OnboardError> {
             }),
         _ => Ok(0),
     }
+}
+
+/// A participant on the configured domain and a node `name` under the namespace.
+pub(super) fn join(config: &Ros2Config, name: &str) -> Result<(Context, Node, u16), OnboardError> {
+    let domain = domain_id(config)?;
+    let context = Context::with_options(ContextOptions::new().domain_id(domain)).map_err(|e| {
+        ros2_error(
+            "domain_id",
+            format!("no DDS participant on domain {domain}: {e:?}"),
+        )
+    })?;
+    let node_name =
+        NodeName::new(&config.namespace, name).map_err(|e| ros2_error("node_name", e))?;
+    let node = context
+        .new_node(node_name, NodeOptions::new().enable_rosout(false))
+        .map_err(|e| ros2_error("node_name", format!("{e:?}")))?;
+    Ok((context, node, domain))
+}
+
+/// A subscription to `topic` (absolute, or under the namespace) of `M`.
+pub(super) fn subscription<M: RosMessage + serde::de::DeserializeOwned + 'static>(
+    node: &mut Node,
+    namespace: &str,
+    (key, topic): (&str, &str),
+    qos: &QosProfile,
+) -> Result<Subscription<M>, OnboardError> {
+    let name = Name::parse(&full_name(namespace, topic)).map_err(|e| ros2_error(key, e))?;
+    let topic = node
+        .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
+        .map_err(|e| ros2_error(key, format!("{e:?}")))?;
+    node.create_subscription(&topic, None)
+        .map_err(|e| ros2_error(key, format!("{e:?}")))
 }
 
 fn publisher<M: RosMessage>(
@@ -147,19 +188,7 @@ impl RosNode {
     /// Joins the graph: a participant on the configured domain, a node, its publishers and
     /// the task subscription. Refused, naming the setting, when a name is not a ROS name.
     pub fn open(config: &Ros2Config, time: TimeBase) -> Result<Self, OnboardError> {
-        let domain = domain_id(config)?;
-        let context =
-            Context::with_options(ContextOptions::new().domain_id(domain)).map_err(|e| {
-                ros2_error(
-                    "domain_id",
-                    format!("no DDS participant on domain {domain}: {e:?}"),
-                )
-            })?;
-        let node_name = NodeName::new(&config.namespace, &config.node_name)
-            .map_err(|e| ros2_error("node_name", e))?;
-        let mut node = context
-            .new_node(node_name, NodeOptions::new().enable_rosout(false))
-            .map_err(|e| ros2_error("node_name", format!("{e:?}")))?;
+        let (context, mut node, domain) = join(config, &config.node_name)?;
         let ns = config.namespace.as_str();
         let t = &config.topics;
         let publishers = Publishers {
@@ -198,18 +227,7 @@ impl RosNode {
                 TimeBase::Unix { .. } => None,
             },
         };
-        let task_name =
-            Name::parse(&full_name(ns, &t.task)).map_err(|e| ros2_error("topics.task", e))?;
-        let task_topic = node
-            .create_topic(
-                &task_name,
-                MessageTypeName::new(StringMsg::PACKAGE, StringMsg::NAME),
-                &streamed(10),
-            )
-            .map_err(|e| ros2_error("topics.task", format!("{e:?}")))?;
-        let tasks = node
-            .create_subscription::<StringMsg>(&task_topic, None)
-            .map_err(|e| ros2_error("topics.task", format!("{e:?}")))?;
+        let tasks = subscription(&mut node, ns, ("topics.task", &t.task), &streamed(10))?;
         tracing::info!(
             domain,
             node = %format!("{}/{}", ns.trim_end_matches('/'), config.node_name),
@@ -264,8 +282,12 @@ impl RosNode {
     }
 
     fn event(&mut self, event: &Event) {
+        // With the wall time it went out: mission time is virtual in simulation, and a
+        // subscriber may want to know how old an event is.
+        let mut value = serde_json::to_value(event).unwrap_or_default();
+        value["unix_s"] = serde_json::json!(halo_runtime::unix_time_us() as f64 * 1e-6);
         let result = self.publishers.events.publish(StringMsg {
-            data: event.to_json(),
+            data: value.to_string(),
         });
         self.sent("events", result.map_err(|e| e.to_string()));
     }
@@ -392,6 +414,12 @@ impl<P: Platform> Bridge<P> for RosNode {
         if now_ns >= self.next_map_ns {
             self.next_map_ns = now_ns + (self.config.map_period_s * 1e9) as u64;
             self.maps(s, now_ns);
+            // Charged on the virtual clock with the job: two grids serialised.
+            let cells = s.core.map.geometry().cell_count() as f64;
+            s.core.add_work(&Work {
+                cells: 2.0 * cells,
+                ..Work::default()
+            });
         }
         Ok(())
     }
@@ -416,7 +444,19 @@ impl<P: Platform> Bridge<P> for RosNode {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
+
     use super::*;
+
+    #[test]
+    fn a_domain_past_232_is_an_error_not_a_panic() {
+        let config = Ros2Config {
+            domain_id: Some(300),
+            ..Ros2Config::default()
+        };
+        let e = RosNode::open(&config, TimeBase::Simulated).unwrap_err();
+        assert!(e.to_string().contains("ros2.domain_id"), "{e}");
+    }
 
     #[test]
     fn relative_topics_go_under_the_namespace() {

@@ -42,7 +42,7 @@ pub use perception::{
 };
 pub use planner::{PLANNERS, PlannerConfig};
 pub use recorder::RecorderConfig;
-pub use ros2::{Ros2Config, Ros2Topics};
+pub use ros2::{Ros2CameraConfig, Ros2Config, Ros2Topics};
 pub use runtime::{DemoConfig, DemoTask, RuntimeSection, SystemQueues, SystemTasks};
 
 use crate::ConfigError;

@@ -24,6 +24,33 @@ pub struct Ros2Config {
     /// (until the time limit) instead of ending the run.
     pub await_tasks: bool,
     pub topics: Ros2Topics,
+    /// `halo fly --ros2-camera`: frames and fixes from the graph instead of GStreamer.
+    pub camera: Ros2CameraConfig,
+}
+
+/// The camera and GPS topics `halo fly --ros2-camera` subscribes to (SensorDataQoS-like:
+/// best effort, the newest few).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Ros2CameraConfig {
+    /// sensor_msgs/Image, or sensor_msgs/CompressedImage (JPEG or PNG) with `compressed`.
+    pub image: String,
+    pub compressed: bool,
+    /// sensor_msgs/NavSatFix; empty: frames carry no fix (the autopilot's position is used).
+    pub fix: String,
+    /// A frame takes the newest fix at most this much older than itself.
+    pub max_fix_age_s: f64,
+}
+
+impl Default for Ros2CameraConfig {
+    fn default() -> Self {
+        Self {
+            image: "/camera/image_raw".to_owned(),
+            compressed: false,
+            fix: "/fix".to_owned(),
+            max_fix_age_s: 1.0,
+        }
+    }
 }
 
 /// Where each message goes (ARCHITECTURE.md lists the types and QoS).
@@ -52,6 +79,7 @@ impl Default for Ros2Config {
             linger_s: 2.0,
             await_tasks: false,
             topics: Ros2Topics::default(),
+            camera: Ros2CameraConfig::default(),
         }
     }
 }
@@ -152,6 +180,15 @@ impl Validate for Ros2Config {
                 check.fail(&format!("topics.{key}"), problem);
             }
         }
+        let c = &self.camera;
+        for (key, name) in [("camera.image", &c.image), ("camera.fix", &c.fix)] {
+            if (key == "camera.image" || !name.is_empty())
+                && let Some(problem) = ros_name_problem(name, true)
+            {
+                check.fail(key, problem);
+            }
+        }
+        check.positive("camera.max_fix_age_s", c.max_fix_age_s, "seconds");
     }
 }
 

@@ -114,6 +114,8 @@ pub struct CostModel {
     pub relevance: TaskCost,
     pub global_plan: TaskCost,
     pub local_plan: TaskCost,
+    /// The ROS 2 bridge: a fixed part per job, and the grids it serialises.
+    pub ros2: TaskCost,
     /// Vehicle, link, record and monitor: bookkeeping, a fixed cost each.
     pub housekeeping: TaskCost,
 }
@@ -183,6 +185,13 @@ impl CostModel {
                 per_node2_us: 0.1,
                 ..TaskCost::default()
             },
+            // Measured in tests/ros2_peer.rs (PolyCity, 280 x 280 cells, the dev build):
+            // 0.09 ms per job at the median, 1.12 ms for the two grids (157,000 cells).
+            ros2: TaskCost {
+                fixed_ms: 0.09,
+                per_mcell_ms: 7.0,
+                ..TaskCost::default()
+            },
             housekeeping: TaskCost {
                 fixed_ms: 0.02,
                 ..TaskCost::default()
@@ -221,6 +230,7 @@ impl CostModel {
             relevance: gpu(self.relevance),
             global_plan: cpu(self.global_plan),
             local_plan: cpu(self.local_plan),
+            ros2: cpu(self.ros2),
             housekeeping: cpu(self.housekeeping),
         }
     }
