@@ -155,33 +155,64 @@ pub(super) fn join(config: &Ros2Config, name: &str) -> Result<(Context, Node, u1
     Ok((context, node, domain))
 }
 
-/// A subscription to `topic` (absolute, or under the namespace) of `M`.
-pub(super) fn subscription<M: RosMessage + serde::de::DeserializeOwned + 'static>(
-    node: &mut Node,
+/// The DDS topic of `M` at `topic` (absolute, or under the namespace); `key` names the
+/// setting in errors.
+fn topic_of<M: RosMessage>(
+    node: &Node,
     namespace: &str,
     (key, topic): (&str, &str),
     qos: &QosProfile,
-) -> Result<Subscription<M>, OnboardError> {
+) -> Result<ros2_client::dds::rustdds::Topic, OnboardError> {
     let name = Name::parse(&full_name(namespace, topic)).map_err(|e| ros2_error(key, e))?;
-    let topic = node
-        .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
-        .map_err(|e| ros2_error(key, format!("{e:?}")))?;
-    node.create_subscription(&topic, None)
+    node.create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
         .map_err(|e| ros2_error(key, format!("{e:?}")))
+}
+
+/// A subscription to `M` at `topic`.
+pub(super) fn subscription<M: RosMessage + serde::de::DeserializeOwned + 'static>(
+    node: &mut Node,
+    namespace: &str,
+    at: (&str, &str),
+    qos: &QosProfile,
+) -> Result<Subscription<M>, OnboardError> {
+    let topic = topic_of::<M>(node, namespace, at, qos)?;
+    node.create_subscription(&topic, None)
+        .map_err(|e| ros2_error(at.0, format!("{e:?}")))
 }
 
 fn publisher<M: RosMessage>(
     node: &mut Node,
     namespace: &str,
-    (key, topic): (&str, &str),
+    at: (&str, &str),
     qos: &QosProfile,
 ) -> Result<Publisher<M>, OnboardError> {
-    let name = Name::parse(&full_name(namespace, topic)).map_err(|e| ros2_error(key, e))?;
-    let topic = node
-        .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
-        .map_err(|e| ros2_error(key, format!("{e:?}")))?;
+    let topic = topic_of::<M>(node, namespace, at, qos)?;
     node.create_publisher(&topic, None)
-        .map_err(|e| ros2_error(key, format!("{e:?}")))
+        .map_err(|e| ros2_error(at.0, format!("{e:?}")))
+}
+
+/// Publishes `message` on `publisher`, counting it (or its failure) in `counts`.
+fn publish<M: serde::Serialize>(
+    counts: &mut BridgeCounts,
+    name: &str,
+    publisher: &Publisher<M>,
+    message: M,
+) {
+    match publisher.publish(message) {
+        Ok(()) => counts.published += 1,
+        Err(e) => {
+            counts.publish_failures += 1;
+            let why = format!("{name}: {e}");
+            // Logged at the 1st, 2nd, 4th...: a dead link is seen without a line a message.
+            if counts.publish_failures.is_power_of_two() {
+                tracing::warn!(
+                    "ROS 2 publish failed ({} so far): {why}",
+                    counts.publish_failures
+                );
+            }
+            counts.last_failure = Some(why);
+        }
+    }
 }
 
 impl RosNode {
@@ -262,34 +293,19 @@ impl RosNode {
         }
     }
 
-    /// Counts a publish; a failure is logged at the 1st, 2nd, 4th... so a dead link is seen
-    /// without a line per message.
-    fn sent<E: std::fmt::Debug>(&mut self, topic: &str, result: Result<(), E>) {
-        match result {
-            Ok(()) => self.counts.published += 1,
-            Err(e) => {
-                self.counts.publish_failures += 1;
-                let why = format!("{topic}: {e:?}");
-                if self.counts.publish_failures.is_power_of_two() {
-                    tracing::warn!(
-                        "ROS 2 publish failed ({} so far): {why}",
-                        self.counts.publish_failures
-                    );
-                }
-                self.counts.last_failure = Some(why);
-            }
-        }
-    }
-
     fn event(&mut self, event: &Event) {
         // With the wall time it went out: mission time is virtual in simulation, and a
         // subscriber may want to know how old an event is.
         let mut value = serde_json::to_value(event).unwrap_or_default();
         value["unix_s"] = serde_json::json!(halo_runtime::unix_time_us() as f64 * 1e-6);
-        let result = self.publishers.events.publish(StringMsg {
-            data: value.to_string(),
-        });
-        self.sent("events", result.map_err(|e| e.to_string()));
+        publish(
+            &mut self.counts,
+            "events",
+            &self.publishers.events,
+            StringMsg {
+                data: value.to_string(),
+            },
+        );
     }
 
     /// Tasks that came in, queued or refused, each answered on the events topic.
@@ -341,10 +357,8 @@ impl RosNode {
         let tf = TfMessage {
             transforms: vec![convert::transform(stamp, map, body, &map_from_body)],
         };
-        let result = self.publishers.pose.publish(pose);
-        self.sent("pose", result.map_err(|e| e.to_string()));
-        let result = self.publishers.tf.publish(tf);
-        self.sent("tf", result.map_err(|e| e.to_string()));
+        publish(&mut self.counts, "pose", &self.publishers.pose, pose);
+        publish(&mut self.counts, "tf", &self.publishers.tf, tf);
     }
 
     fn route<P: Platform>(&mut self, s: &MissionState<P>, now_ns: u64) {
@@ -361,8 +375,7 @@ impl RosNode {
             &points,
             altitude,
         );
-        let result = self.publishers.route.publish(path);
-        self.sent("route", result.map_err(|e| e.to_string()));
+        publish(&mut self.counts, "route", &self.publishers.route, path);
     }
 
     fn maps<P: Platform>(&mut self, s: &MissionState<P>, now_ns: u64) {
@@ -372,10 +385,13 @@ impl RosNode {
         let core = &s.core;
         let known = convert::known_grid(stamp, &frame, &core.map);
         let relevancy = convert::relevancy_grid(stamp, &frame, &core.map, &core.relevancy);
-        let result = self.publishers.known.publish(known);
-        self.sent("known_map", result.map_err(|e| e.to_string()));
-        let result = self.publishers.relevancy.publish(relevancy);
-        self.sent("relevancy_map", result.map_err(|e| e.to_string()));
+        publish(&mut self.counts, "known_map", &self.publishers.known, known);
+        publish(
+            &mut self.counts,
+            "relevancy_map",
+            &self.publishers.relevancy,
+            relevancy,
+        );
         let ms = watch.elapsed_ns() as f64 * 1e-6;
         self.counts.map_messages += 1;
         self.map_publish_ms_total += ms;
@@ -385,8 +401,12 @@ impl RosNode {
 
         let altitude = s.config.vehicle.altitude_m;
         let trajectory = convert::path(stamp, &frame, &s.trajectory, altitude);
-        let result = self.publishers.trajectory.publish(trajectory);
-        self.sent("trajectory", result.map_err(|e| e.to_string()));
+        publish(
+            &mut self.counts,
+            "trajectory",
+            &self.publishers.trajectory,
+            trajectory,
+        );
         let markers = convert::markers(
             stamp,
             &frame,
@@ -394,18 +414,26 @@ impl RosNode {
             core.planner.target(),
             s.config.planner.region_size_m,
         );
-        let result = self.publishers.markers.publish(markers);
-        self.sent("markers", result.map_err(|e| e.to_string()));
+        publish(
+            &mut self.counts,
+            "markers",
+            &self.publishers.markers,
+            markers,
+        );
     }
 }
 
 impl<P: Platform> Bridge<P> for RosNode {
     fn step(&mut self, s: &mut MissionState<P>, now_ns: u64) -> Result<(), P::Error> {
         if let Some(clock) = &self.publishers.clock {
-            let result = clock.publish(Clock {
-                clock: Time::from_ns(now_ns),
-            });
-            self.sent("clock", result.map_err(|e| e.to_string()));
+            publish(
+                &mut self.counts,
+                "clock",
+                clock,
+                Clock {
+                    clock: Time::from_ns(now_ns),
+                },
+            );
         }
         self.take_tasks(s, now_ns)?;
         self.events(s, now_ns);
