@@ -650,7 +650,12 @@ fn fly_replays_a_recorded_sequence_against_the_peer() {
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("result.json")).unwrap())
             .unwrap();
     let f = &result["frames"];
-    assert_eq!(f["taken"].as_u64().unwrap() as usize, frames, "{result}");
+    // On the real clock a camera task released late (CI runs builds beside the tests) takes
+    // the newest frame and counts the ones it passed over; none is lost from the count.
+    let taken = f["taken"].as_u64().unwrap() as usize;
+    let skipped = f["skipped"].as_u64().unwrap() as usize;
+    assert_eq!(taken + skipped, frames, "{result}");
+    assert!(taken * 2 >= frames, "{result}");
     assert!(f["perceived"].as_u64().unwrap() >= 10, "{result}");
     assert!(f["reconstructed"].as_u64().unwrap() >= 10, "{result}");
     assert!(f["fused"].as_u64().unwrap() >= 10, "{result}");
@@ -755,6 +760,7 @@ fn fly_replays_a_recorded_sequence_against_the_peer() {
         frames,
         "{r}"
     );
+    assert_eq!(r["frames"]["skipped"], 0, "{r}");
     assert!(r["frames"]["fused"].as_u64().unwrap() >= 10, "{r}");
     assert_eq!(r["frames"]["failed"], 0, "{r}");
     assert_eq!(r["stop_reason"], "replay ended", "{r}");

@@ -28,6 +28,10 @@ pub struct Hold {
 pub struct FrameCounts {
     /// Frames the camera gave (rendered, in simulation).
     pub taken: u64,
+    /// Frames the source had that a newer one replaced before the camera task came for them:
+    /// a late task drops frames rather than falling behind.
+    #[serde(default)]
+    pub skipped: u64,
     /// Withheld by the motion gate (closer than `mapping.min_motion_m` to the last one kept).
     pub gated: u64,
     pub without_fix: u64,

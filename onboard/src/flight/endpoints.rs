@@ -123,6 +123,7 @@ impl Camera<FlightBody> for FlightCamera {
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
         self.watch_silence(&mut s, now_ns);
+        s.counts.skipped = self.source.skipped();
         let Some(frame) = next? else {
             return Ok(None);
         };
