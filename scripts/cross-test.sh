@@ -36,6 +36,11 @@ deps() {
 # paths under /, where the loader and lavapipe's ICD file are; with -L /usr/aarch64-linux-gnu
 # wgpu hangs looking for the Vulkan ICD.
 export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_LINKER=aarch64-linux-gnu-gcc
+# Linked by the toolchain's own lld (through gcc's -fuse-ld, from rustc's gcc-ld folder):
+# GNU ld takes about 3.5 s per test binary of ours, lld 0.1 s. The path is the toolchain's,
+# the same in every clone, so the build cache stays valid.
+gcc_ld="$(rustc --print sysroot)/lib/rustlib/x86_64-unknown-linux-gnu/bin/gcc-ld"
+export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUSTFLAGS="-C link-arg=-fuse-ld=lld -C link-arg=-B$gcc_ld"
 export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUNNER="qemu-aarch64 -L /"
 export CC_aarch64_unknown_linux_gnu=aarch64-linux-gnu-gcc
 # tests/cli.rs spawns the halo binary itself; cargo's runner only wraps test executables.
