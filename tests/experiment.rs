@@ -62,7 +62,16 @@ fn a_small_table2_writes_its_tables_and_plots_resumes_and_merges() {
     assert!(first.contains("5 computed, 0 resumed, 0 failed"), "{first}");
 
     let md = std::fs::read_to_string(whole.join("table2.md")).unwrap();
-    for heading in ["Coverage", "Frontier", "FUEL", "VLFM", "HALO", "| tiny |"] {
+    for heading in [
+        "Coverage",
+        "Frontier",
+        "FUEL",
+        "VLFM",
+        "HALO",
+        "| tiny |",
+        "## Language signal before the goal is seen",
+        "## HALO against each planner, paired on seed and start point",
+    ] {
         assert!(
             md.contains(heading),
             "{heading} missing from table2.md:\n{md}"
@@ -73,6 +82,18 @@ fn a_small_table2_writes_its_tables_and_plots_resumes_and_merges() {
     let runs = runs_without_wall_time(&whole);
     assert_eq!(runs.len(), 5);
     assert!(runs.iter().all(|r| r.get("trajectory_m").is_none()));
+    // Every task carries its signal record, its path split into search and approach.
+    for r in &runs {
+        for t in r["tasks"].as_array().unwrap() {
+            let signal = &t["signal"];
+            let split =
+                signal["search_m"].as_f64().unwrap() + signal["approach_m"].as_f64().unwrap();
+            assert!(
+                (split - t["travelled_m"].as_f64().unwrap()).abs() < 1e-6,
+                "{t}"
+            );
+        }
+    }
     assert!(is_png(&whole.join("cr_bars.png")));
     assert!(is_png(&whole.join("trajectories_tiny.png")));
 

@@ -87,6 +87,12 @@ pub fn start_points(world: WorldKind) -> [[f64; 2]; 2] {
     }
 }
 
+/// [`start_points`] in a world `size_m` square: the same places relative to its size.
+pub fn start_points_sized(world: WorldKind, size_m: f32) -> [[f64; 2]; 2] {
+    let scale = f64::from(size_m / world.native_size_m());
+    start_points(world).map(|p| p.map(|v| v * scale))
+}
+
 /// The paper's Table II competitive ratios for a built-in mission, per planner
 /// (REFERENCE.md), and HALO's mission time in seconds.
 pub fn paper_table_ii(mission: &str) -> Option<PaperRow> {

@@ -15,6 +15,7 @@ use halo_sim::experiment::{
 };
 use halo_sim::missions::{TABLE_II, TABLE_II_PLANNERS};
 use halo_sim::run::{RunOptions, run_mission};
+use halo_sim::world::{MAX_SIZE_M, MIN_SIZE_M, WorldKind};
 use halo_tasks::config::PLANNERS;
 use halo_tasks::perception::{MiniLmEncoder, TextEncoder};
 
@@ -62,6 +63,14 @@ pub struct Table2Args {
     pub force: bool,
     #[arg(long, default_value = "out/table2")]
     pub out: PathBuf,
+    /// The planner compared with each other run for run (paired on seed and start point).
+    #[arg(long, default_value = "halo")]
+    pub reference: String,
+    /// Every world this many metres square instead of the paper's size, its landmarks scaled
+    /// with the area, its start points with the side, and each mission's time limit with the
+    /// side too; the missions are named with the size (`polycity-easy-1000m`).
+    #[arg(long)]
+    pub world_size_m: Option<f32>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -71,6 +80,9 @@ pub struct MergeArgs {
     pub shards: Vec<PathBuf>,
     #[arg(long, default_value = "out/table2")]
     pub out: PathBuf,
+    /// The planner compared with each other run for run (paired on seed and start point).
+    #[arg(long, default_value = "halo")]
+    pub reference: String,
 }
 
 pub fn run(command: &ExperimentCommand) -> anyhow::Result<ExitCode> {
@@ -99,12 +111,33 @@ fn missions(args: &Table2Args) -> anyhow::Result<Vec<ExperimentMission>> {
                     (&format!("mission {} (entry)", m.name), &m.overrides),
                 ],
             )?;
-            Ok(ExperimentMission {
-                name: m.name,
-                config,
-            })
+            let Some(size_m) = args.world_size_m else {
+                return Ok(ExperimentMission {
+                    name: m.name,
+                    config,
+                });
+            };
+            sized(m.name, config, size_m)
         })
         .collect()
+}
+
+/// A mission in a world `size_m` square.
+fn sized(name: String, mut config: SimSetup, size_m: f32) -> anyhow::Result<ExperimentMission> {
+    let kind: WorldKind = config.sim.world.parse()?;
+    let native = kind.native_size_m();
+    anyhow::ensure!(
+        (MIN_SIZE_M..=MAX_SIZE_M).contains(&size_m),
+        "--world-size-m {size_m}: expected {MIN_SIZE_M}..={MAX_SIZE_M} m"
+    );
+    config.sim.world_size_m = Some(size_m);
+    // The side, not the area: a search that uses the task should not need the whole area,
+    // and a blind sweep that does fails at the limit instead of running for hours.
+    config.halo.mission.time_limit_s *= f64::from(size_m / native);
+    Ok(ExperimentMission {
+        name: format!("{name}-{size_m:.0}m"),
+        config,
+    })
 }
 
 fn table2(args: &Table2Args) -> anyhow::Result<ExitCode> {
@@ -154,7 +187,14 @@ fn table2(args: &Table2Args) -> anyhow::Result<ExitCode> {
     let names: Vec<String> = missions.iter().map(|m| m.name.clone()).collect();
     let goals = goals_by_mission(&missions);
     let refs: Vec<&RunRecord> = records.iter().collect();
-    write_outputs(&args.out, &refs, &names, &args.planners, &goals)?;
+    write_outputs(
+        &args.out,
+        &refs,
+        &names,
+        &args.planners,
+        &goals,
+        &args.reference,
+    )?;
     let (computed, resumed) = progress.counts();
     eprintln!(
         "table2: {} runs ({computed} computed, {resumed} resumed, {} failed) in {wall_s:.0} s wall; wrote {}",
@@ -195,8 +235,9 @@ fn write_outputs(
     missions: &[String],
     planners: &[String],
     goals: &[(String, Vec<String>)],
+    reference: &str,
 ) -> anyhow::Result<()> {
-    let summary = Summary::new(records, missions, planners);
+    let summary = Summary::new(records, missions, planners, Some(reference));
     let title = "Table II: language-conditioned search, simulated (halo-rs)";
     write_table_md(&out.join("table2.md"), &summary, title)?;
     write_table_csv(&out.join("table2.csv"), &summary)?;
@@ -267,7 +308,14 @@ fn merge(args: &MergeArgs) -> anyhow::Result<ExitCode> {
             planners.iter().position(|p| *p == r.planner),
         )
     });
-    write_outputs(&args.out, &ordered, &missions, &planners, &goals)?;
+    write_outputs(
+        &args.out,
+        &ordered,
+        &missions,
+        &planners,
+        &goals,
+        &args.reference,
+    )?;
     eprintln!(
         "merge: {} runs from {} folders into {}",
         ordered.len(),

@@ -70,6 +70,10 @@ pub struct RunArgs {
     /// machine) or orin (a Jetson AGX Orin), `runtime.cost_profile`.
     #[arg(long)]
     pub cost_profile: Option<String>,
+    /// The world's side in metres (`sim.world_size_m`; default the paper's size): a larger
+    /// world has its landmarks in proportion to its area.
+    #[arg(long)]
+    pub world_size_m: Option<f32>,
     /// Mission time limit, seconds of simulated time.
     #[arg(long)]
     pub time_limit: Option<f64>,
@@ -153,6 +157,9 @@ fn flags_toml(args: &RunArgs) -> anyhow::Result<String> {
     }
     if let Some(seed) = args.seed {
         sim += &format!("seed = {seed}\n");
+    }
+    if let Some(size) = args.world_size_m {
+        sim += &format!("world_size_m = {size:?}\n");
     }
     let mut out = String::new();
     if !sim.is_empty() {

@@ -17,6 +17,9 @@ pub use setup::SimSetup;
 pub struct SimConfig {
     /// `polycity` or `forest`.
     pub world: String,
+    /// The world's side, metres; `None` = the paper's (PolyCity 280, Forest 250). Its
+    /// landmarks scale with the area.
+    pub world_size_m: Option<f32>,
     pub seed: u64,
     /// Where the vehicle starts, in world metres (x east, y north); `None` = the world's default.
     pub start_xy_m: Option<[f64; 2]>,
@@ -33,6 +36,7 @@ impl Default for SimConfig {
     fn default() -> Self {
         Self {
             world: "polycity".to_owned(),
+            world_size_m: None,
             seed: 0,
             start_xy_m: None,
             // Penn Park, Philadelphia (beside GRASP), at ground level.
@@ -47,12 +51,31 @@ impl Default for SimConfig {
 
 pub const WORLDS: [&str; 2] = ["polycity", "forest"];
 
+impl SimConfig {
+    /// The side of the world this config flies in.
+    pub fn size_m(&self, kind: crate::world::WorldKind) -> f32 {
+        self.world_size_m.unwrap_or_else(|| kind.native_size_m())
+    }
+}
+
 impl Validate for SimConfig {
     fn validate(&self, check: &mut Checker) {
         if !WORLDS.contains(&self.world.as_str()) {
             check.fail(
                 "world",
                 format!("expected one of {WORLDS:?}, got {:?}", self.world),
+            );
+        }
+        if let Some(size) = self.world_size_m
+            && !(crate::world::MIN_SIZE_M..=crate::world::MAX_SIZE_M).contains(&size)
+        {
+            check.fail(
+                "world_size_m",
+                format!(
+                    "expected {}..={} m, got {size}",
+                    crate::world::MIN_SIZE_M,
+                    crate::world::MAX_SIZE_M
+                ),
             );
         }
         if let Some([x, y]) = self.start_xy_m

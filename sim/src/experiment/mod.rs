@@ -8,19 +8,21 @@
 mod plots;
 mod record;
 mod schedule;
+mod stats;
 mod store;
 mod table;
 
 pub use plots::{write_cr_bars, write_trajectories};
 pub use record::{RunRecord, TaskRecord};
 pub use schedule::{Event, Shard, execute};
+pub use stats::{MeanCi, Paired, mean_ci95, paired};
 pub use store::{RunStore, write_runs_jsonl};
 pub use table::{Cell, Summary, write_table_csv, write_table_md};
 
 use crate::config::SimSetup;
 
 use crate::SimError;
-use crate::missions::start_points;
+use crate::missions::start_points_sized;
 use crate::world::WorldKind;
 
 /// A mission of the experiment: its name and its config (world and tasks set, seed, start
@@ -77,7 +79,7 @@ pub fn plan_runs(
     let mut runs = Vec::new();
     for (mission_index, m) in missions.iter().enumerate() {
         let kind: WorldKind = m.config.sim.world.parse()?;
-        let points = start_points(kind);
+        let points = start_points_sized(kind, m.config.sim.size_m(kind));
         for (start, start_xy_m) in points.iter().enumerate().take(starts) {
             for seed in 0..seeds {
                 for planner in planners {

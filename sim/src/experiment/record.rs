@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::RunSpec;
-use crate::run::MissionResult;
+use crate::run::{MissionResult, TaskSignal};
 
 /// One task of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -18,6 +18,9 @@ pub struct TaskRecord {
     pub started_at_goal: bool,
     pub travelled_m: f64,
     pub sim_time_s: f64,
+    /// The language signal before the goal was seen; empty in records made before it.
+    #[serde(default)]
+    pub signal: TaskSignal,
 }
 
 /// One run.
@@ -74,6 +77,7 @@ impl RunRecord {
                     started_at_goal: t.started_at_goal,
                     travelled_m: t.travelled_m,
                     sim_time_s: t.sim_time_s,
+                    signal: t.signal.clone(),
                 })
                 .collect(),
             deadline_misses: result.deadlines.total_misses(),

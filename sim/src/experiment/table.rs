@@ -1,10 +1,12 @@
-//! Table II from the records: CR and mission time per mission x planner (mean ± sample std
-//! over seeds and start points), best in bold, the paper's numbers beside ours.
+//! Table II from the records: CR and mission time per mission x planner (mean with its 95 %
+//! interval over seeds and start points), best in bold, the paper's numbers beside ours; the
+//! language signal per cell; and one planner against each other on the same seeds and starts.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
 use super::RunRecord;
+use super::stats::{MeanCi, Paired, mean_ci95, paired};
 use crate::SimError;
 use crate::missions::{PaperRow, paper_table_ii};
 
@@ -17,6 +19,12 @@ pub struct Cell {
     pub cr_std: f64,
     pub time_mean_s: f64,
     pub time_std_s: f64,
+    pub cr_ci: MeanCi,
+    pub time_ci: MeanCi,
+    /// Mean goal-direction AUC over the tasks that had a plan before their goal was seen.
+    pub signal_auc: Option<MeanCi>,
+    /// Of the path flown, the share flown before the goal was first mapped.
+    pub search_share: Option<f64>,
 }
 
 /// Mean and sample standard deviation (0 for fewer than two values).
@@ -41,35 +49,48 @@ pub struct Summary {
     /// `cells[mission][planner]`; `None` where no run finished.
     pub cells: Vec<Vec<Option<Cell>>>,
     pub runs: usize,
+    /// The planner the paired comparisons are for, and `paired[mission][planner]` (`None` for
+    /// the reference itself and where no pair was run).
+    pub reference: Option<String>,
+    pub paired: Vec<Vec<Option<Paired>>>,
 }
 
 impl Summary {
-    pub fn new(records: &[&RunRecord], missions: &[String], planners: &[String]) -> Self {
+    /// `reference`: the planner compared with each other on the same runs (`None`: none).
+    pub fn new(
+        records: &[&RunRecord],
+        missions: &[String],
+        planners: &[String],
+        reference: Option<&str>,
+    ) -> Self {
         let cells = missions
             .iter()
             .map(|m| {
                 planners
                     .iter()
                     .map(|p| {
-                        let runs: Vec<&&RunRecord> = records
+                        let runs: Vec<&RunRecord> = records
                             .iter()
+                            .copied()
                             .filter(|r| &r.mission == m && &r.planner == p)
                             .collect();
-                        if runs.is_empty() {
+                        cell_of(&runs)
+                    })
+                    .collect()
+            })
+            .collect();
+        let reference = reference.filter(|r| planners.iter().any(|p| p == r));
+        let paired = missions
+            .iter()
+            .map(|m| {
+                planners
+                    .iter()
+                    .map(|p| {
+                        let r = reference?;
+                        if p == r {
                             return None;
                         }
-                        let cr: Vec<f64> = runs.iter().map(|r| r.mean_cr).collect();
-                        let time: Vec<f64> = runs.iter().map(|r| r.time_s).collect();
-                        let (cr_mean, cr_std) = mean_std(&cr);
-                        let (time_mean_s, time_std_s) = mean_std(&time);
-                        Some(Cell {
-                            runs: runs.len(),
-                            successes: runs.iter().filter(|r| r.success).count(),
-                            cr_mean,
-                            cr_std,
-                            time_mean_s,
-                            time_std_s,
-                        })
+                        paired(&pairs_of(records, m, r, p))
                     })
                     .collect()
             })
@@ -79,6 +100,8 @@ impl Summary {
             planners: planners.to_vec(),
             cells,
             runs: records.len(),
+            reference: reference.map(str::to_owned),
+            paired,
         }
     }
 
@@ -100,6 +123,63 @@ impl Summary {
             return vec![false; values.len()];
         }
         values.iter().map(is_best).collect()
+    }
+}
+
+fn cell_of(runs: &[&RunRecord]) -> Option<Cell> {
+    let cr: Vec<f64> = runs.iter().map(|r| r.mean_cr).collect();
+    let time: Vec<f64> = runs.iter().map(|r| r.time_s).collect();
+    let cr_ci = mean_ci95(&cr)?;
+    let time_ci = mean_ci95(&time)?;
+    let (cr_mean, cr_std) = mean_std(&cr);
+    let (time_mean_s, time_std_s) = mean_std(&time);
+    let tasks = || runs.iter().flat_map(|r| r.tasks.iter());
+    let aucs: Vec<f64> = tasks().filter_map(|t| t.signal.auc_before_seen).collect();
+    let (search, flown) = tasks().fold((0.0, 0.0), |(s, f), t| {
+        (
+            s + t.signal.search_m,
+            f + t.signal.search_m + t.signal.approach_m,
+        )
+    });
+    Some(Cell {
+        runs: runs.len(),
+        successes: runs.iter().filter(|r| r.success).count(),
+        cr_mean,
+        cr_std,
+        time_mean_s,
+        time_std_s,
+        cr_ci,
+        time_ci,
+        signal_auc: mean_ci95(&aucs),
+        search_share: (flown > 0.0).then(|| search / flown),
+    })
+}
+
+/// (reference's CR, other's CR) for each mission, seed and start point both were run on.
+fn pairs_of(
+    records: &[&RunRecord],
+    mission: &str,
+    reference: &str,
+    other: &str,
+) -> Vec<(f64, f64)> {
+    let of = |planner: &str| -> std::collections::BTreeMap<(u64, usize), f64> {
+        records
+            .iter()
+            .filter(|r| r.mission == mission && r.planner == planner)
+            .map(|r| ((r.seed, r.start), r.mean_cr))
+            .collect()
+    };
+    let others = of(other);
+    of(reference)
+        .into_iter()
+        .filter_map(|(k, a)| others.get(&k).map(|b| (a, *b)))
+        .collect()
+}
+
+fn ci_text(ci: &MeanCi, digits: usize) -> String {
+    match ci.half_width {
+        Some(h) => format!("{:.digits$} ± {:.digits$}", ci.mean, h),
+        None => format!("{:.digits$}", ci.mean),
     }
 }
 
@@ -131,9 +211,10 @@ pub fn table_md(s: &Summary, title: &str) -> String {
     let mut out = format!("# {title}\n\n");
     let _ = writeln!(
         out,
-        "{} runs. Mean ± sample standard deviation over seeds and start points; best of each \
-         row in bold. CR = optimal / flown path length per task, 0 for a failed task, averaged \
-         over the mission's tasks. Paper: Table II of Tao, Ong et al. (2025).\n",
+        "{} runs. Mean ± the half-width of its 95 % confidence interval (Student's t) over \
+         seeds and start points; best mean of each row in bold. CR = optimal / flown path \
+         length per task, 0 for a failed task, averaged over the mission's tasks. Paper: Table \
+         II of Tao, Ong et al. (2025).\n",
         s.runs
     );
     let header = |extra: &[&str]| {
@@ -153,9 +234,9 @@ pub fn table_md(s: &Summary, title: &str) -> String {
         let best = s.best(m, |c| c.cr_mean, true);
         let _ = write!(out, "| {name} |");
         for (p, cell) in s.cells[m].iter().enumerate() {
-            let text = cell.as_ref().map_or("-".to_owned(), |c| {
-                format!("{:.3} ± {:.3}", c.cr_mean, c.cr_std)
-            });
+            let text = cell
+                .as_ref()
+                .map_or("-".to_owned(), |c| ci_text(&c.cr_ci, 3));
             let _ = write!(out, " {} |", bold_if(text, best[p]));
         }
         let paper = paper_table_ii(name);
@@ -172,9 +253,9 @@ pub fn table_md(s: &Summary, title: &str) -> String {
         let best = s.best(m, |c| c.time_mean_s, false);
         let _ = write!(out, "| {name} |");
         for (p, cell) in s.cells[m].iter().enumerate() {
-            let text = cell.as_ref().map_or("-".to_owned(), |c| {
-                format!("{:.1} ± {:.1}", c.time_mean_s, c.time_std_s)
-            });
+            let text = cell
+                .as_ref()
+                .map_or("-".to_owned(), |c| ci_text(&c.time_ci, 1));
             let _ = write!(out, " {} |", bold_if(text, best[p]));
         }
         let paper =
@@ -193,6 +274,8 @@ pub fn table_md(s: &Summary, title: &str) -> String {
         }
         out += "\n";
     }
+    out += &signal_md(s, &header);
+    out += &paired_md(s);
     if s.missions.iter().any(|m| paper_table_ii(m).is_some()) {
         out += "\n## The paper's Table II (CR)\n\n";
         let planners: Vec<String> = PaperRow::PLANNERS.iter().map(|p| (*p).to_owned()).collect();
@@ -214,6 +297,73 @@ pub fn table_md(s: &Summary, title: &str) -> String {
     out
 }
 
+/// The language signal per cell: how well the relevancy pointed at the goal before it was
+/// seen, and how much of the path was spent finding it rather than reaching it.
+fn signal_md(s: &Summary, header: &dyn Fn(&[&str]) -> String) -> String {
+    let mut out = "\n## Language signal before the goal is seen\n\n".to_owned();
+    out += "Goal-direction AUC: at each plan until a goal's cell is first mapped, the ROC AUC \
+            of relevancy separating the known cells nearer to the goal than the median known \
+            cell from the farther ones (0.5: no signal), averaged over plans, then over tasks \
+            (± 95 % interval). Search share: of the path flown, the part flown before a goal's \
+            cell was first mapped (the oracle's goal radius can end a task before that).\n\n";
+    out += &header(&[]);
+    for (m, name) in s.missions.iter().enumerate() {
+        let _ = write!(out, "| {name} |");
+        for cell in &s.cells[m] {
+            let auc = cell
+                .as_ref()
+                .and_then(|c| c.signal_auc.as_ref())
+                .map_or("-".to_owned(), |a| ci_text(a, 2));
+            let share = cell
+                .as_ref()
+                .and_then(|c| c.search_share)
+                .map_or("-".to_owned(), |v| format!("{:.0} %", v * 100.0));
+            let _ = write!(out, " {auc}; {share} |");
+        }
+        out += "\n";
+    }
+    out
+}
+
+/// The reference planner's CR against each other planner's, run for run.
+fn paired_md(s: &Summary) -> String {
+    let Some(reference) = &s.reference else {
+        return String::new();
+    };
+    let others: Vec<usize> = (0..s.planners.len())
+        .filter(|&p| &s.planners[p] != reference)
+        .collect();
+    let mut out = format!(
+        "\n## {} against each planner, paired on seed and start point\n\n\
+         Mean CR difference ({} minus the other) ± its 95 % interval, wins:losses:ties, and the \
+         two-sided exact sign test's p over the untied pairs.\n\n| mission |",
+        display_name(reference),
+        display_name(reference)
+    );
+    for &p in &others {
+        let _ = write!(out, " vs {} |", display_name(&s.planners[p]));
+    }
+    out += &("\n|".to_owned() + &"---|".repeat(1 + others.len()) + "\n");
+    for (m, name) in s.missions.iter().enumerate() {
+        let _ = write!(out, "| {name} |");
+        for &p in &others {
+            let text = s.paired[m][p].as_ref().map_or("-".to_owned(), |d| {
+                let diff = match d.difference.half_width {
+                    Some(h) => format!("{:+.3} ± {:.3}", d.difference.mean, h),
+                    None => format!("{:+.3}", d.difference.mean),
+                };
+                format!(
+                    "{diff} ({}:{}:{}, p {:.3})",
+                    d.wins, d.losses, d.ties, d.p_sign
+                )
+            });
+            let _ = write!(out, " {text} |");
+        }
+        out += "\n";
+    }
+    out
+}
+
 pub fn write_table_md(path: &Path, s: &Summary, title: &str) -> Result<(), SimError> {
     std::fs::write(path, table_md(s, title)).map_err(|source| SimError::Io {
         path: path.to_owned(),
@@ -223,7 +373,8 @@ pub fn write_table_md(path: &Path, s: &Summary, title: &str) -> Result<(), SimEr
 
 /// `table2.csv`: one line per mission x planner.
 pub fn table_csv(s: &Summary) -> String {
-    let mut out = "mission,planner,runs,successes,cr_mean,cr_std,time_mean_s,time_std_s,paper_cr\n"
+    let mut out = "mission,planner,runs,successes,cr_mean,cr_std,cr_ci95,time_mean_s,time_std_s,\
+                   time_ci95,signal_auc,search_share,paper_cr\n"
         .to_owned();
     for (m, name) in s.missions.iter().enumerate() {
         for (p, planner) in s.planners.iter().enumerate() {
@@ -231,10 +382,22 @@ pub fn table_csv(s: &Summary) -> String {
             let paper = paper_table_ii(name)
                 .and_then(|r| r.cr_of(planner))
                 .map_or(String::new(), |v| format!("{v}"));
+            let opt = |v: Option<f64>, digits: usize| {
+                v.map_or(String::new(), |v| format!("{v:.digits$}"))
+            };
             let _ = writeln!(
                 out,
-                "{name},{planner},{},{},{:.6},{:.6},{:.3},{:.3},{paper}",
-                c.runs, c.successes, c.cr_mean, c.cr_std, c.time_mean_s, c.time_std_s
+                "{name},{planner},{},{},{:.6},{:.6},{},{:.3},{:.3},{},{},{},{paper}",
+                c.runs,
+                c.successes,
+                c.cr_mean,
+                c.cr_std,
+                opt(c.cr_ci.half_width, 6),
+                c.time_mean_s,
+                c.time_std_s,
+                opt(c.time_ci.half_width, 3),
+                opt(c.signal_auc.map(|a| a.mean), 4),
+                opt(c.search_share, 4),
             );
         }
     }
@@ -269,13 +432,20 @@ mod tests {
         }
         let refs: Vec<&RunRecord> = runs.iter().collect();
         let planners = vec!["vlfm".to_owned(), "halo".to_owned()];
-        let s = Summary::new(&refs, &["polycity-easy".to_owned()], &planners);
+        let s = Summary::new(
+            &refs,
+            &["polycity-easy".to_owned()],
+            &planners,
+            Some("halo"),
+        );
         let halo = s.cells[0][1].as_ref().unwrap_or_else(|| panic!("no cell"));
         assert!((halo.cr_mean - 0.5).abs() < 1e-12);
         assert!((halo.cr_std - 0.02f64.sqrt()).abs() < 1e-12);
         let md = table_md(&s, "t");
-        assert!(md.contains("**0.500 ± 0.141**"), "{md}");
-        assert!(md.contains("**150.0 ± 70.7**"), "{md}");
+        // Two runs: t(0.975, 1) = 12.706 times sd / sqrt(2).
+        assert!(md.contains("**0.500 ± 1.271**"), "{md}");
+        assert!(md.contains("**150.0 ± 635.3**"), "{md}");
+        assert!(md.contains("## HALO against each planner"), "{md}");
         assert!(
             md.contains("0.361"),
             "the paper's HALO CR is beside ours: {md}"

@@ -7,13 +7,14 @@ use halo_tasks::config::MissionConfig;
 
 use crate::config::SimSetup;
 use halo_tasks::link::{Enu, LocalFrame};
-use halo_tasks::mapping::SemanticMap;
+use halo_tasks::mapping::{RelevancyGrid, SemanticMap};
 use halo_tasks::mission::{Termination, termination_for};
 use nalgebra::Isometry3;
 
 use super::estimate::EstimateError;
 pub use super::estimate::EstimateErrorReport;
 use super::result::{TaskResult, competitive_ratio};
+use super::signal::SignalTrace;
 use super::track::PoseEstimator;
 use crate::camera::{Frame, NadirCamera};
 use crate::conversions::isometry;
@@ -32,6 +33,7 @@ struct ScoredTask {
     optimal_m: f64,
     /// The nearest goal was within the goal radius when the task began.
     started_at_goal: bool,
+    signal: SignalTrace,
 }
 
 pub struct SimBody {
@@ -103,6 +105,15 @@ impl SimBody {
     /// How far the estimate was from the truth over the mission.
     pub fn estimate_error(&self) -> EstimateErrorReport {
         self.estimate_error.report()
+    }
+
+    /// The planner made a new plan on this map: the oracle samples the language signal.
+    pub fn sample_signal(&mut self, map: &SemanticMap, relevancy: &RelevancyGrid) {
+        let travelled = self.vehicle.odometry().distance_travelled_m;
+        if let Some(task) = self.scored.as_mut() {
+            let into_task_m = travelled - task.start_distance_m;
+            task.signal.sample(map, relevancy, into_task_m);
+        }
     }
 
     pub fn gps_rejected(&self) -> u64 {
@@ -257,6 +268,7 @@ impl Platform for SimBody {
             start_distance_m: here.distance_travelled_m,
             optimal_m,
             started_at_goal: nearest <= radius,
+            signal: SignalTrace::new(goals_m.clone()),
         });
         Ok(termination_for(&self.mission, goals_m))
     }
@@ -274,6 +286,7 @@ impl Platform for SimBody {
         };
         let here = self.vehicle.odometry();
         let travelled_m = here.distance_travelled_m - task.start_distance_m;
+        let signal = task.signal.finish(map, travelled_m);
         self.results.push(TaskResult {
             text: task.text,
             goals: task.goals,
@@ -287,6 +300,7 @@ impl Platform for SimBody {
             start_m: task.start_m,
             end_m: here.position_in_world.truncate().to_array(),
             explored_m2: map.known_area_m2(),
+            signal,
         });
     }
 

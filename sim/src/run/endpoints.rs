@@ -185,6 +185,7 @@ impl Vehicle<SimBody> for SimVehicle {
             self.route_version = s.route_version();
             let waypoints: Vec<Vec2> = s.route.iter().map(|p| Vec2::from_array(*p)).collect();
             s.platform.vehicle.set_waypoints(&waypoints);
+            s.platform.sample_signal(&s.core.map, &s.core.relevancy);
         }
         let fix = s.platform.step(period_ns, now_ns);
         publish_estimate(s, fix.as_ref(), None);

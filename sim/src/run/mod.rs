@@ -10,6 +10,7 @@ mod geo;
 mod progress;
 mod replay;
 mod result;
+mod signal;
 mod snapshot;
 mod track;
 
@@ -30,6 +31,7 @@ pub use body::{EstimateErrorReport, SimBody};
 pub use halo_tasks::record::topics;
 pub use progress::{Progress, ProgressSink};
 pub use result::{FlightLog, MapGrid, MissionResult, TaskResult, competitive_ratio};
+pub use signal::{TaskSignal, goal_direction_auc};
 pub use snapshot::render_snapshot;
 
 use crate::camera::NadirCamera;

@@ -23,6 +23,9 @@ pub struct TaskResult {
     pub end_m: [f64; 2],
     /// Map state when the task ended.
     pub explored_m2: f64,
+    /// How well the relevancy pointed at the goal before it was seen, and where the path
+    /// went: searching, then approaching.
+    pub signal: super::signal::TaskSignal,
 }
 
 /// The whole run.

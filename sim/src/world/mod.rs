@@ -25,12 +25,18 @@ use crate::SimError;
 /// Edge of a texel, metres.
 pub const TEXEL_M: f32 = 0.25;
 
+/// The sizes a world may take: below 200 m the paper's landmarks do not fit; a 2 km world's
+/// raster is 64 M texels (about 0.8 GB).
+pub const MIN_SIZE_M: f32 = 200.0;
+pub const MAX_SIZE_M: f32 = 2000.0;
+
 /// Which generator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum WorldKind {
-    /// About 280 m square: road grid, buildings, cars, parks, stadium, pool, ...
+    /// 280 m square at the paper's size: road grid, buildings, cars, parks, stadium, pool, ...
     PolyCity,
-    /// About 250 m square: canopy, trails, a river with bridges, a lake, houses, clearings.
+    /// 250 m square at the paper's size: canopy, trails, a river with bridges, a lake, houses,
+    /// clearings.
     Forest,
 }
 
@@ -42,6 +48,14 @@ impl WorldKind {
         match self {
             WorldKind::PolyCity => "polycity",
             WorldKind::Forest => "forest",
+        }
+    }
+
+    /// The side of the paper's world, metres.
+    pub fn native_size_m(self) -> f32 {
+        match self {
+            WorldKind::PolyCity => polycity::NATIVE_SIZE_M,
+            WorldKind::Forest => forest::NATIVE_SIZE_M,
         }
     }
 }
@@ -136,9 +150,20 @@ pub struct World {
 impl World {
     /// Generates world `kind` from `seed`: the same seed gives the same world, bit for bit.
     pub fn generate(kind: WorldKind, seed: u64) -> Result<World, SimError> {
+        Self::generate_sized(kind, seed, kind.native_size_m())
+    }
+
+    /// [`World::generate`] at another size: `size_m` square, its landmarks scaled with the area
+    /// (the paper's size gives the same world as [`World::generate`]).
+    pub fn generate_sized(kind: WorldKind, seed: u64, size_m: f32) -> Result<World, SimError> {
+        if !(MIN_SIZE_M..=MAX_SIZE_M).contains(&size_m) {
+            return Err(SimError::Config(format!(
+                "sim.world_size_m: {size_m} m is outside {MIN_SIZE_M}..={MAX_SIZE_M} m"
+            )));
+        }
         let generated = match kind {
-            WorldKind::PolyCity => polycity::generate(seed)?,
-            WorldKind::Forest => forest::generate(seed)?,
+            WorldKind::PolyCity => polycity::generate(seed, size_m)?,
+            WorldKind::Forest => forest::generate(seed, size_m)?,
         };
         Ok(Self::from_parts(kind, seed, generated))
     }
@@ -148,9 +173,10 @@ impl World {
         Self::generate(name.parse()?, seed)
     }
 
-    /// The world that `sim.world` and `sim.seed` name.
+    /// The world that `sim.world`, `sim.seed` and `sim.world_size_m` name.
     pub fn from_config(config: &crate::config::SimConfig) -> Result<World, SimError> {
-        Self::generate_named(&config.world, config.seed)
+        let kind: WorldKind = config.world.parse()?;
+        Self::generate_sized(kind, config.seed, config.size_m(kind))
     }
 
     fn from_parts(kind: WorldKind, seed: u64, generated: Generated) -> World {

@@ -1,6 +1,6 @@
 //! PolyCity: a seeded city block grid in the spirit of the paper's Unity world.
 //!
-//! About 280 m square: a road grid with sidewalks; blocks of buildings of varied heights; cars
+//! 280 m square at the paper's size (any size: the landmarks scale with the area): a road grid with sidewalks; blocks of buildings of varied heights; cars
 //! of several colours parked on the streets and in a parking lot (a few of them blue); a park
 //! with picnic tables and benches and a second park with a pond and benches only; a football
 //! stadium over two merged blocks; a pool; a car accident, a roadblock and pedestrian crossings
@@ -15,7 +15,8 @@ use super::raster::{Blob, Paint, Raster};
 use super::{Generated, Ids, TEXEL_M, class};
 use crate::SimError;
 
-const SIZE_M: f32 = 280.0;
+/// The paper's size; other sizes scale the landmarks with the area.
+pub(super) const NATIVE_SIZE_M: f32 = 280.0;
 const ROAD_HALF_M: f32 = 4.0;
 /// Road plus the sidewalk on each side, from the centreline.
 const CURB_HALF_M: f32 = 6.0;
@@ -64,10 +65,14 @@ struct City {
     rng: ChaCha8Rng,
     r: Raster,
     ids: Ids,
+    size_m: f32,
 }
 
-pub(super) fn generate(seed: u64) -> Result<Generated, SimError> {
-    let n = (SIZE_M / TEXEL_M) as usize;
+/// A city `size_m` square. At the paper's size it has one of each landmark; a larger city has
+/// one set per paper-sized area (rounded), so a goal's density stays the paper's.
+pub(super) fn generate(seed: u64, size_m: f32) -> Result<Generated, SimError> {
+    let n = (size_m / TEXEL_M) as usize;
+    let sets = landmark_sets(size_m);
     let grass = Paint {
         class: class("grass"),
         instance: 0,
@@ -77,6 +82,7 @@ pub(super) fn generate(seed: u64) -> Result<Generated, SimError> {
         rng: ChaCha8Rng::seed_from_u64(seed ^ 0x0070_1c17),
         r: Raster::new(n, n, TEXEL_M, grass),
         ids: Ids::new(),
+        size_m,
     };
     let fail = |reason: &str| SimError::Generation {
         world: "polycity",
@@ -84,10 +90,10 @@ pub(super) fn generate(seed: u64) -> Result<Generated, SimError> {
         reason: reason.to_owned(),
     };
 
-    let xs = road_lines(&mut city.rng);
-    let ys = road_lines(&mut city.rng);
+    let xs = road_lines(&mut city.rng, size_m);
+    let ys = road_lines(&mut city.rng, size_m);
     city.paint_roads(&xs, &ys);
-    let blocks = blocks_between(&xs, &ys);
+    let blocks = blocks_between(&xs, &ys, size_m);
 
     // The stadium needs two blocks side by side (the road between them is built over).
     let pairs: Vec<(usize, usize)> = (0..blocks.len())
@@ -101,37 +107,46 @@ pub(super) fn generate(seed: u64) -> Result<Generated, SimError> {
                 && q.size().x >= 30.0
         })
         .collect();
-    let &(sa, sb) = pairs
-        .get(city.rng.random_range(0..pairs.len().max(1)))
-        .ok_or_else(|| fail("no room for the stadium"))?;
-    city.stadium(blocks[sa].lo, blocks[sb].hi);
+    let mut pairs = pairs;
+    let mut taken: Vec<usize> = Vec::new();
+    for _ in 0..sets {
+        let &(sa, sb) = pairs
+            .get(city.rng.random_range(0..pairs.len().max(1)))
+            .ok_or_else(|| fail("no room for the stadium"))?;
+        city.stadium(blocks[sa].lo, blocks[sb].hi);
+        taken.extend([sa, sb]);
+        pairs.retain(|(a, b)| !taken.contains(a) && !taken.contains(b));
+    }
 
     let mut rest: Vec<Block> = blocks
         .iter()
         .enumerate()
-        .filter(|(k, _)| *k != sa && *k != sb)
+        .filter(|(k, _)| !taken.contains(k))
         .map(|(_, b)| *b)
         .collect();
     rest.shuffle(&mut city.rng);
     let (usable, strips): (Vec<Block>, Vec<Block>) = rest
         .into_iter()
         .partition(|b| b.size().min_element() >= 22.0);
-    if usable.len() < 5 {
-        return Err(fail("fewer than 5 usable blocks"));
+    if usable.len() < 5 * sets {
+        return Err(fail(&format!("fewer than {} usable blocks", 5 * sets)));
     }
-    city.picnic_park(usable[0]);
-    city.pond_park(usable[1]);
-    let lot_cars = city.parking_lot(usable[2]);
-    city.pool_block(usable[3]);
-    city.construction_site(usable[4]);
-    for b in &usable[5..] {
+    let mut lot_cars = Vec::new();
+    for set in usable.chunks_exact(5).take(sets) {
+        city.picnic_park(set[0]);
+        city.pond_park(set[1]);
+        lot_cars.extend(city.parking_lot(set[2]));
+        city.pool_block(set[3]);
+        city.construction_site(set[4]);
+    }
+    for b in &usable[5 * sets..] {
         city.buildings(*b);
     }
     for b in &strips {
         city.green_strip(*b);
     }
 
-    let segments = road_segments(&xs, &ys, &city.r);
+    let segments = road_segments(&xs, &ys, &city.r, size_m);
     if segments.len() < 3 {
         return Err(fail("too few road segments"));
     }
@@ -142,16 +157,19 @@ pub(super) fn generate(seed: u64) -> Result<Generated, SimError> {
         .copied()
         .filter(|k| segments[*k].length() >= 30.0)
         .collect();
-    if long.len() < 2 {
+    if long.len() < 2 * sets {
         return Err(fail("too few long road segments"));
     }
-    city.car_accident(segments[long[0]]);
-    city.roadblock(segments[long[1]]);
+    for pair in long.chunks_exact(2).take(sets) {
+        city.car_accident(segments[pair[0]]);
+        city.roadblock(segments[pair[1]]);
+    }
     city.pedestrian_crossings(&xs, &ys);
     let mut cars = city.street_car_slots(&segments);
     let street_count = cars.len();
     cars.extend(lot_cars);
-    city.paint_cars(&cars, street_count).map_err(|r| fail(&r))?;
+    city.paint_cars(&cars, street_count, sets)
+        .map_err(|r| fail(&r))?;
 
     let City { r, ids, .. } = city;
     Ok(Generated {
@@ -161,23 +179,28 @@ pub(super) fn generate(seed: u64) -> Result<Generated, SimError> {
     })
 }
 
+/// Landmark sets in a city `size_m` square: one per paper-sized area, at least one.
+pub(super) fn landmark_sets(size_m: f32) -> usize {
+    ((size_m / NATIVE_SIZE_M).powi(2).round() as usize).max(1)
+}
+
 /// Road centrelines along one axis: irregular spacing, a margin to the edges.
-fn road_lines(rng: &mut ChaCha8Rng) -> Vec<f32> {
+fn road_lines(rng: &mut ChaCha8Rng, size_m: f32) -> Vec<f32> {
     let mut lines = vec![rng.random_range(10.0f32..16.0)];
     loop {
         let next = lines[lines.len() - 1] + rng.random_range(50.0f32..62.0);
-        if next > SIZE_M - 30.0 {
+        if next > size_m - 30.0 {
             return lines;
         }
         lines.push(next);
     }
 }
 
-fn blocks_between(xs: &[f32], ys: &[f32]) -> Vec<Block> {
+fn blocks_between(xs: &[f32], ys: &[f32], size_m: f32) -> Vec<Block> {
     let edges = |lines: &[f32]| -> Vec<(f32, f32)> {
         let mut cuts = vec![0.0];
         cuts.extend_from_slice(lines);
-        cuts.push(SIZE_M);
+        cuts.push(size_m);
         (0..cuts.len() - 1)
             .map(|k| {
                 let lo = if k == 0 {
@@ -212,13 +235,13 @@ fn blocks_between(xs: &[f32], ys: &[f32]) -> Vec<Block> {
 }
 
 /// Segments between consecutive intersections along every road, keeping those still road.
-fn road_segments(xs: &[f32], ys: &[f32], r: &Raster) -> Vec<Segment> {
+fn road_segments(xs: &[f32], ys: &[f32], r: &Raster, size_m: f32) -> Vec<Segment> {
     let road = class("road");
     let mut out = Vec::new();
     let cuts = |lines: &[f32]| {
         let mut c = vec![0.0];
         c.extend_from_slice(lines);
-        c.push(SIZE_M);
+        c.push(size_m);
         c
     };
     let (cx, cy) = (cuts(xs), cuts(ys));
@@ -253,13 +276,14 @@ impl City {
     }
 
     fn paint_roads(&mut self, xs: &[f32], ys: &[f32]) {
+        let size_m = self.size_m;
         let sidewalk = self.paint("sidewalk", 0.15);
         let road = self.paint("road", 0.0);
         let full = |c: f32, half: f32, vertical: bool| {
             if vertical {
-                (Vec2::new(c - half, 0.0), Vec2::new(c + half, SIZE_M))
+                (Vec2::new(c - half, 0.0), Vec2::new(c + half, size_m))
             } else {
-                (Vec2::new(0.0, c - half), Vec2::new(SIZE_M, c + half))
+                (Vec2::new(0.0, c - half), Vec2::new(size_m, c + half))
             }
         };
         for (half, paint) in [(CURB_HALF_M, sidewalk), (ROAD_HALF_M, road)] {
@@ -641,8 +665,14 @@ impl City {
         slots
     }
 
-    /// Colours the cars: 2 to 4 blue ones on the streets, the rest drawn from other colours.
-    fn paint_cars(&mut self, cars: &[(Vec2, f32)], street_count: usize) -> Result<(), String> {
+    /// Colours the cars: 2 to 4 blue ones on the streets per landmark set, the rest drawn from
+    /// other colours.
+    fn paint_cars(
+        &mut self,
+        cars: &[(Vec2, f32)],
+        street_count: usize,
+        sets: usize,
+    ) -> Result<(), String> {
         const OTHERS: [(&str, u32); 5] = [
             ("white_car", 30),
             ("black_car", 20),
@@ -655,7 +685,10 @@ impl City {
         }
         let mut street: Vec<usize> = (0..street_count).collect();
         street.shuffle(&mut self.rng);
-        let blue_count = self.rng.random_range(2..=4);
+        let blue_count: usize = (0..sets).map(|_| self.rng.random_range(2..=4)).sum();
+        if street_count <= blue_count {
+            return Err(format!("only {street_count} street parking places"));
+        }
         let total: u32 = OTHERS.iter().map(|o| o.1).sum();
         for (k, &(at, angle)) in cars.iter().enumerate() {
             let name = if street[..blue_count].contains(&k) {

@@ -118,3 +118,49 @@ fn lake_houses_are_near_the_lake_and_trail_houses_near_a_trail() {
         }
     }
 }
+
+#[test]
+fn a_larger_world_has_its_landmarks_in_proportion_to_its_area() {
+    // Twice the side: four of each landmark set, two rivers and four trails.
+    let city = World::generate_sized(WorldKind::PolyCity, 2, 560.0).expect("generates");
+    assert_eq!(city.bounds().size(), Vec2::splat(560.0));
+    let count = |w: &World, name: &str| w.instances_of(name).count();
+    for landmark in [
+        "football_stadium",
+        "pool",
+        "parking_lot",
+        "car_accident",
+        "roadblock",
+    ] {
+        assert_eq!(count(&city, landmark), 4, "{landmark}");
+    }
+    assert!(
+        count(&city, "blue_car") >= 8,
+        "{}",
+        count(&city, "blue_car")
+    );
+    check_distractors(&city);
+    let forest = World::generate_sized(WorldKind::Forest, 2, 500.0).expect("generates");
+    assert_eq!(forest.size_texels(), (2000, 2000));
+    assert_eq!(count(&forest, "lake"), 4);
+    assert_eq!(count(&forest, "trail"), 4);
+    assert!(count(&forest, "river") >= 2);
+    assert!(count(&forest, "bridge") >= 2);
+    assert!(count(&forest, "lake_house") >= 4 && count(&forest, "trail_house") >= 4);
+    check_distractors(&forest);
+    // The paper's size is the paper's world.
+    let native = World::generate_sized(WorldKind::Forest, 5, 250.0).expect("generates");
+    assert_eq!(
+        native.classes(),
+        World::generate(WorldKind::Forest, 5)
+            .expect("generates")
+            .classes()
+    );
+}
+
+#[test]
+fn sizes_outside_the_range_are_refused() {
+    assert!(World::generate_sized(WorldKind::PolyCity, 0, 150.0).is_err());
+    assert!(World::generate_sized(WorldKind::Forest, 0, 2500.0).is_err());
+    assert!(World::generate_sized(WorldKind::Forest, 0, f32::NAN).is_err());
+}
