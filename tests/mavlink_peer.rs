@@ -654,13 +654,24 @@ fn fly_replays_a_recorded_sequence_against_the_peer() {
     // the newest frame and counts the ones it passed over; none is lost from the count.
     let taken = f["taken"].as_u64().unwrap() as usize;
     let skipped = f["skipped"].as_u64().unwrap() as usize;
-    assert_eq!(taken + skipped, frames, "{result}");
     assert!(taken * 2 >= frames, "{result}");
+    // The flight ends with the replay, or before it when the planner has nothing left in the
+    // fence: the tiny F3DR's depth maps a small patch, and which frames it fused depends on
+    // how loaded the machine is (CI ended this way on the cold build's last minutes).
+    let tasks = result["tasks"].as_array().unwrap();
+    match result["stop_reason"].as_str().unwrap() {
+        "replay ended" => assert_eq!(taken + skipped, frames, "{result}"),
+        "mission complete" => {
+            assert!(taken + skipped < frames, "{result}");
+            let reason = tasks[0]["reason"].as_str().unwrap();
+            assert!(reason.starts_with("exhausted"), "{result}");
+        }
+        other => panic!("stopped by {other:?}: {result}"),
+    }
     assert!(f["perceived"].as_u64().unwrap() >= 10, "{result}");
     assert!(f["reconstructed"].as_u64().unwrap() >= 10, "{result}");
     assert!(f["fused"].as_u64().unwrap() >= 10, "{result}");
-    // The task under way when the replay ended is reported with its reason.
-    let tasks = result["tasks"].as_array().unwrap();
+    // The task under way when the flight ended is reported with its reason.
     assert_eq!(tasks.len(), 1, "{result}");
     assert_eq!(tasks[0]["text"], "find a blue car", "{result}");
     assert!(result["explored_m2"].as_f64().unwrap() > 0.0, "{result}");
@@ -668,7 +679,6 @@ fn fly_replays_a_recorded_sequence_against_the_peer() {
         result["geometry"]["batches"].as_u64().unwrap() >= 2,
         "{result}"
     );
-    assert_eq!(result["stop_reason"], "replay ended", "{result}");
     let link = &result["link"];
     assert_eq!(link["inbound"]["bad_signatures"], 0, "{link}");
     assert!(link["link"]["hops_acked"].as_u64().unwrap() >= 1, "{link}");
