@@ -36,7 +36,8 @@ stage_background() {
     echo "::: stage $name (beside the next stages, log $log): $*"
     ci_background_start[$name]=$(date +%s)
     ci_background_log[$name]="$log"
-    "$@" >"$log" 2>&1 &
+    # Its own process group, so stopping it stops the builds it started too.
+    setsid "$@" >"$log" 2>&1 &
     ci_background_pid[$name]=$!
 }
 
@@ -56,7 +57,7 @@ ci_report() {
     # A stage still running beside the others when one failed: stop it, it cannot land.
     local name
     for name in "${!ci_background_pid[@]}"; do
-        kill "${ci_background_pid[$name]}" 2>/dev/null || true
+        kill -- "-${ci_background_pid[$name]}" 2>/dev/null || kill "${ci_background_pid[$name]}" 2>/dev/null || true
         ci_record "$name (beside)" "$(($(date +%s) - ci_background_start[$name]))" "stopped"
     done
     echo
