@@ -59,7 +59,7 @@ fn a_small_table2_writes_its_tables_and_plots_resumes_and_merges() {
     let base = std::env::temp_dir().join(format!("halo-experiment-test-{}", std::process::id()));
     let whole: PathBuf = base.join("whole");
     let first = table2(&whole, &["--jobs", "2"]);
-    assert!(first.contains("5 computed, 0 resumed, 0 failed"), "{first}");
+    assert!(first.contains("6 computed, 0 resumed, 0 failed"), "{first}");
 
     let md = std::fs::read_to_string(whole.join("table2.md")).unwrap();
     for heading in [
@@ -78,9 +78,9 @@ fn a_small_table2_writes_its_tables_and_plots_resumes_and_merges() {
         );
     }
     let csv = std::fs::read_to_string(whole.join("table2.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 5, "{csv}");
+    assert_eq!(csv.lines().count(), 1 + 6, "{csv}");
     let runs = runs_without_wall_time(&whole);
-    assert_eq!(runs.len(), 5);
+    assert_eq!(runs.len(), 6);
     assert!(runs.iter().all(|r| r.get("trajectory_m").is_none()));
     // Every task carries its signal record, its path split into search and approach.
     for r in &runs {
@@ -95,11 +95,16 @@ fn a_small_table2_writes_its_tables_and_plots_resumes_and_merges() {
         }
     }
     assert!(is_png(&whole.join("cr_bars.png")));
+    let svg = std::fs::read_to_string(whole.join("cr_bars.svg")).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.contains("Gain (ours)"),
+        "{svg}"
+    );
     assert!(is_png(&whole.join("trajectories_tiny.png")));
 
     // Finished runs are not recomputed.
     let again = table2(&whole, &["--jobs", "1"]);
-    assert!(again.contains("0 computed, 5 resumed"), "{again}");
+    assert!(again.contains("0 computed, 6 resumed"), "{again}");
 
     // Two shards on one job each, merged: the same runs as the whole on two jobs.
     let a = base.join("shard0");

@@ -6,8 +6,7 @@ use std::sync::{Arc, Mutex};
 
 use halo_tasks::geometry::GeometryReport;
 use halo_tasks::link::FlightLink;
-use halo_tasks::mapping::SemanticMap;
-use halo_tasks::mission::Termination;
+use halo_tasks::mission::{MapCore, Termination};
 use halo_tasks::perception::PatchFeatures;
 use nalgebra::Isometry3;
 
@@ -35,7 +34,8 @@ pub trait Platform: Send + Sized + 'static {
     ) -> Result<Option<Box<dyn Termination>>, Self::Error>;
 
     /// Task `index` ended, with the map as it is now.
-    fn end_task(&mut self, index: usize, found: bool, reason: &str, now_ns: u64, map: &SemanticMap);
+    /// `core`: the map, its relevancy and the planner as the task ends (for the scores).
+    fn end_task(&mut self, index: usize, found: bool, reason: &str, now_ns: u64, core: &MapCore);
 
     /// Where a termination judges the vehicle, when the platform knows better than the
     /// estimate: the simulator's oracle scores the truth.

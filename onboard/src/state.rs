@@ -285,7 +285,7 @@ impl<P: Platform> MissionState<P> {
             ended_s: now_ns as f64 * 1e-9,
         });
         self.platform
-            .end_task(index, found, reason, now_ns, &self.core.map);
+            .end_task(index, found, reason, now_ns, &self.core);
         if let Some(mut hook) = self.on_task_end.take() {
             hook(self, index);
             self.on_task_end = Some(hook);

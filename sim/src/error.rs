@@ -34,6 +34,8 @@ pub enum SimError {
         #[source]
         source: std::io::Error,
     },
+    #[error("figure {path}: {reason}")]
+    Figure { path: PathBuf, reason: String },
     #[error("{path}: {source}")]
     Image {
         path: PathBuf,

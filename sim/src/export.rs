@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::SimError;
-use crate::font::draw_text;
+use crate::figure::draw_text;
 use crate::world::World;
 
 /// The files [`write_world`] wrote.
@@ -162,7 +162,7 @@ pub fn render_map(world: &World) -> image::RgbImage {
         } else {
             class.name().to_owned()
         };
-        draw_text(&mut img, x0 + 24, y + 1, &label, 2, [0, 0, 0]);
+        draw_text(&mut img, (x0 + 24) as i32, y as i32, &label, 16, [0, 0, 0]);
     }
     img
 }

@@ -13,7 +13,7 @@ mod error;
 pub mod experiment;
 pub mod export;
 pub mod f3dr;
-mod font;
+mod figure;
 pub mod gps;
 pub mod image_encoder;
 pub mod imu;

@@ -42,7 +42,7 @@ pub struct Table2Args {
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "coverage,frontier,fuel,vlfm,halo"
+        default_value = "coverage,frontier,fuel,vlfm,halo,gain"
     )]
     pub planners: Vec<String>,
     /// Missions to evaluate ([[missions]] name, builtin, world, tasks; seeds come from
@@ -242,7 +242,7 @@ fn write_outputs(
     write_table_md(&out.join("table2.md"), &summary, title)?;
     write_table_csv(&out.join("table2.csv"), &summary)?;
     write_runs_jsonl(&out.join("runs.jsonl"), records)?;
-    write_cr_bars(&out.join("cr_bars.png"), &summary)?;
+    write_cr_bars(out, &summary)?;
     let goals_of = |mission: &str| {
         goals
             .iter()
@@ -279,8 +279,10 @@ fn merge(args: &MergeArgs) -> anyhow::Result<ExitCode> {
             m.clone(),
         )
     });
+    // The paper's planners in its order, then the others (ours, simplified baselines).
     let planners: Vec<String> = TABLE_II_PLANNERS
         .iter()
+        .chain(PLANNERS.iter().filter(|p| !TABLE_II_PLANNERS.contains(p)))
         .filter(|p| refs.iter().any(|r| r.planner == **p))
         .map(|p| (*p).to_owned())
         .collect();

@@ -56,7 +56,7 @@ pub struct RunArgs {
     /// Goal classes of the matching --task (comma-separated for several).
     #[arg(long)]
     pub goal: Vec<String>,
-    /// Planner by name: halo, coverage, frontier, fuel or vlfm.
+    /// Planner by name: halo, gain (halo-rs's own), coverage, frontier, fuel or vlfm.
     #[arg(long)]
     pub planner: Option<String>,
     /// Map kernels: auto, gpu or cpu.

@@ -5,8 +5,7 @@ use std::sync::{Arc, Mutex};
 use halo_tasks::config::TerminationKind;
 use halo_tasks::geometry::GeometryReport;
 use halo_tasks::link::{FlightLink, Geodetic, LocalFrame};
-use halo_tasks::mapping::SemanticMap;
-use halo_tasks::mission::{RelevancyTermination, Termination};
+use halo_tasks::mission::{MapCore, RelevancyTermination, Termination};
 use halo_tasks::perception::PatchFeatures;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -57,7 +56,7 @@ impl Platform for FlightBody {
         })
     }
 
-    fn end_task(&mut self, _: usize, _: bool, _: &str, _: u64, _: &SemanticMap) {}
+    fn end_task(&mut self, _: usize, _: bool, _: &str, _: u64, _: &MapCore) {}
 }
 
 impl ImageFrame for SourceFrame {

@@ -7,7 +7,6 @@ use halo_kernels::GridGeometry;
 use halo_runtime::VirtualScheduler;
 use halo_tasks::config::HaloConfig;
 use halo_tasks::geometry::GeometryReport;
-use halo_tasks::mapping::SemanticMap;
 use halo_tasks::mission::{MapCore, Termination};
 use halo_tasks::perception::PatchFeatures;
 use halo_tasks::perception::fixtures::FlatText;
@@ -30,7 +29,7 @@ impl Platform for Bare {
     ) -> Result<Option<Box<dyn Termination>>, OnboardError> {
         Ok(None)
     }
-    fn end_task(&mut self, _: usize, _: bool, _: &str, _: u64, _: &SemanticMap) {}
+    fn end_task(&mut self, _: usize, _: bool, _: &str, _: u64, _: &MapCore) {}
 }
 
 struct NoCamera;

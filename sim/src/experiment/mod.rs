@@ -46,6 +46,8 @@ pub struct RunSpec {
     pub start: usize,
     pub start_xy_m: [f64; 2],
     pub planner: String,
+    /// The world's side when not the paper's.
+    pub world_size_m: Option<f32>,
 }
 
 impl RunSpec {
@@ -92,6 +94,7 @@ pub fn plan_runs(
                         start,
                         start_xy_m: *start_xy_m,
                         planner: planner.clone(),
+                        world_size_m: m.config.sim.world_size_m,
                     });
                 }
             }

@@ -1,16 +1,20 @@
-//! PNG figures drawn with the `image` crate and the simulator's own 5x7 font, so the binary
-//! needs no font files or system libraries at run time: CR bars with error bars per mission,
-//! and per mission the planners' trajectories over the world on one seed.
+//! The experiment's figures: CR bars with their 95 % intervals per mission (plotters, PNG and
+//! SVG), and per mission the planners' trajectories over the world's map on one seed (PNG,
+//! the map a raster, the labels through plotters' text).
 
 use std::path::{Path, PathBuf};
 
 use image::{Rgb, RgbImage};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+use super::table::display_name;
 use super::{RunRecord, Summary};
 use crate::SimError;
 use crate::export::render_map;
-use crate::font::draw_text;
-use crate::world::World;
+use crate::figure::{FONT, draw_text, ensure_font, figure_error, write_svg};
+use crate::world::{World, WorldKind};
 
 /// A colour per planner, by position (Okabe-Ito, distinguishable with colour blindness).
 const PALETTE: [[u8; 3]; 8] = [
@@ -44,94 +48,117 @@ fn save(img: &RgbImage, path: &Path) -> Result<(), SimError> {
     })
 }
 
-/// `cr_bars.png`: per mission a group of bars (one per planner), mean CR with ±1 std.
-pub fn write_cr_bars(path: &Path, s: &Summary) -> Result<(), SimError> {
-    const BAR: i64 = 22;
-    const GAP: i64 = 40;
-    const PLOT_H: i64 = 400;
-    const LEFT: i64 = 70;
-    const TOP: i64 = 60;
-    let group = BAR * s.planners.len() as i64 + GAP;
-    let width = LEFT + group * s.missions.len() as i64 + 20;
-    let height = TOP + PLOT_H + 90;
-    let mut img = RgbImage::from_pixel(width as u32, height as u32, Rgb([255, 255, 255]));
-    let y_of = |v: f64| TOP + PLOT_H - (v.clamp(0.0, 1.0) * PLOT_H as f64).round() as i64;
-    draw_text(
-        &mut img,
-        LEFT as u32,
-        12,
-        "COMPETITIVE RATIO PER MISSION - MEAN AND 1 STD",
-        2,
-        [0, 0, 0],
+/// `cr_bars.png` and `cr_bars.svg`: per mission a group of bars, one per planner, each its
+/// mean CR with the 95 % interval. Returns the files.
+pub fn write_cr_bars(dir: &Path, s: &Summary) -> Result<Vec<PathBuf>, SimError> {
+    let size = (
+        (120 + 26 * s.planners.len().max(1) * s.missions.len().max(1) + 40 * s.missions.len())
+            .max(520) as u32,
+        520,
     );
-    for tick in 0..=5 {
-        let v = f64::from(tick) * 0.2;
-        let y = y_of(v);
-        fill(&mut img, LEFT - 6, y, width - 20, y + 1, [220, 220, 220]);
-        draw_text(
-            &mut img,
-            8,
-            (y - 6).max(0) as u32,
-            &format!("{v:.1}"),
-            2,
-            [0, 0, 0],
-        );
+    let png = dir.join("cr_bars.png");
+    let mut img = RgbImage::new(size.0, size.1);
+    {
+        let root = BitMapBackend::with_buffer(&mut img, size).into_drawing_area();
+        draw_cr_bars(&root, s).map_err(|e| figure_error(&png, e))?;
+        root.present().map_err(|e| figure_error(&png, e))?;
     }
-    fill(&mut img, LEFT - 1, TOP, LEFT, TOP + PLOT_H + 1, [0, 0, 0]);
-    for (m, name) in s.missions.iter().enumerate() {
-        let x0 = LEFT + GAP / 2 + m as i64 * group;
-        for (p, cell) in s.cells[m].iter().enumerate() {
-            let Some(c) = cell else { continue };
-            let x = x0 + p as i64 * BAR;
-            fill(
-                &mut img,
-                x + 2,
-                y_of(c.cr_mean),
-                x + BAR - 2,
-                TOP + PLOT_H,
-                colour(p),
-            );
-            let (lo, hi) = (y_of(c.cr_mean - c.cr_std), y_of(c.cr_mean + c.cr_std));
-            let mid = x + BAR / 2;
-            fill(&mut img, mid, hi, mid + 1, lo + 1, [0, 0, 0]);
-            fill(&mut img, mid - 4, hi, mid + 5, hi + 1, [0, 0, 0]);
-            fill(&mut img, mid - 4, lo, mid + 5, lo + 1, [0, 0, 0]);
-        }
-        // Two lines: world, then difficulty, so the labels fit under their groups.
-        let (first, second) = name.split_once('-').unwrap_or((name.as_str(), ""));
-        draw_text(
-            &mut img,
-            x0 as u32,
-            (TOP + PLOT_H + 10) as u32,
-            first,
-            2,
-            [0, 0, 0],
-        );
-        draw_text(
-            &mut img,
-            x0 as u32,
-            (TOP + PLOT_H + 28) as u32,
-            second,
-            2,
-            [0, 0, 0],
-        );
+    save(&img, &png)?;
+    let svg_path = dir.join("cr_bars.svg");
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw_cr_bars(&root, s).map_err(|e| figure_error(&svg_path, e))?;
+        root.present().map_err(|e| figure_error(&svg_path, e))?;
     }
-    let mut x = LEFT;
-    for (p, planner) in s.planners.iter().enumerate() {
-        let y = TOP + PLOT_H + 58;
-        fill(&mut img, x, y, x + 14, y + 14, colour(p));
-        draw_text(
-            &mut img,
-            (x + 20) as u32,
-            (y + 1) as u32,
-            planner,
-            2,
-            [0, 0, 0],
-        );
-        x += 30 + 12 * planner.len() as i64 + 20;
-    }
-    save(&img, path)
+    write_svg(&svg_path, &svg)?;
+    Ok(vec![png, svg_path])
 }
+
+fn draw_cr_bars<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    s: &Summary,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    ensure_font();
+    root.fill(&WHITE)?;
+    let planners = s.planners.len().max(1) as f64;
+    let missions = s.missions.len().max(1) as f64;
+    let mut chart = ChartBuilder::on(root)
+        .caption(
+            "Competitive ratio per mission: mean and 95 % interval",
+            (FONT, 20),
+        )
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(48)
+        // Headroom above CR 1 for the legend.
+        .build_cartesian_2d(0.0..missions, 0.0..1.3)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_label_formatter(&|_| String::new())
+        .y_desc("CR")
+        .label_style((FONT, 14))
+        .draw()?;
+    // Each planner's bars fill 80 % of its slot in the mission's group.
+    let slot = 0.8 / planners;
+    for (p, planner) in s.planners.iter().enumerate() {
+        let colour = rgb(colour(p));
+        let cells: Vec<(f64, &crate::experiment::Cell)> = s
+            .cells
+            .iter()
+            .enumerate()
+            .filter_map(|(m, row)| {
+                row[p]
+                    .as_ref()
+                    .map(|c| (m as f64 + 0.1 + slot * p as f64, c))
+            })
+            .collect();
+        chart
+            .draw_series(cells.iter().map(|(x, c)| {
+                Rectangle::new(
+                    [(*x + slot * 0.08, 0.0), (*x + slot * 0.92, c.cr_mean)],
+                    colour.filled(),
+                )
+            }))?
+            .label(display_name(planner))
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 12, y + 6)], colour.filled()));
+        chart.draw_series(cells.iter().filter_map(|(x, c)| {
+            let h = c.cr_ci.half_width?;
+            Some(ErrorBar::new_vertical(
+                *x + slot * 0.5,
+                (c.cr_mean - h).max(0.0),
+                c.cr_mean,
+                (c.cr_mean + h).min(1.0),
+                BLACK.stroke_width(1),
+                8,
+            ))
+        }))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, 14))
+        .draw()?;
+    let below = (FONT, 14)
+        .into_font()
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Center, VPos::Top));
+    for (m, name) in s.missions.iter().enumerate() {
+        let (x, y) = chart.backend_coord(&(m as f64 + 0.5, 0.0));
+        root.draw_text(name, &below, (x, y + 8))?;
+    }
+    Ok(())
+}
+
+fn rgb(c: [u8; 3]) -> RGBColor {
+    RGBColor(c[0], c[1], c[2])
+}
+
+/// The widest map a trajectory figure draws, pixels (a 1 km world is 4,000 texels).
+const MAX_MAP_PX: usize = 1600;
 
 /// `trajectories_<mission>.png` for each mission: the world of the lowest seed with start
 /// point 0, each planner's path over it, start and goal instances marked. Returns the files.
@@ -149,17 +176,29 @@ pub fn write_trajectories(
             continue;
         };
         let (seed, start) = (first.seed, first.start);
-        let world = World::generate_named(&first.world, seed)?;
+        let kind: WorldKind = first.world.parse()?;
+        let size_m = first.world_size_m.unwrap_or_else(|| kind.native_size_m());
+        let world = World::generate_sized(kind, seed, size_m)?;
         let mut img = render_map(&world);
+        // Large worlds are drawn at most MAX_MAP_PX across, a pixel several texels.
+        let (w_texels, _) = world.size_texels();
+        let shrink = w_texels.div_ceil(MAX_MAP_PX).max(1);
+        if shrink > 1 {
+            img = image::imageops::thumbnail(
+                &img,
+                img.width() / shrink as u32,
+                img.height() / shrink as u32,
+            );
+        }
+        let (w, h) = (w_texels / shrink, world.size_texels().1 / shrink);
         // Lighten the map so the paths stand out.
-        let (w, h) = world.size_texels();
         for y in 0..h as u32 {
             for x in 0..w as u32 {
                 let p = img.get_pixel_mut(x, y);
                 p.0 = p.0.map(|c| ((u16::from(c) + 2 * 255) / 3) as u8);
             }
         }
-        let texel = world.texel_m();
+        let texel = world.texel_m() * shrink as f32;
         let to_px = |q: [f32; 2]| -> (i64, i64) {
             ((q[0] / texel) as i64, h as i64 - 1 - (q[1] / texel) as i64)
         };
@@ -192,13 +231,13 @@ pub fn write_trajectories(
                 i64::from(y) + 16,
                 colour(p),
             );
-            draw_text(&mut img, x0 + 24, y + 1, &label, 2, [0, 0, 0]);
+            draw_text(&mut img, x0 as i32 + 24, y as i32, &label, 16, [0, 0, 0]);
         }
         let s = [first.start_xy_m[0] as f32, first.start_xy_m[1] as f32];
         let (sx, sy) = to_px(s);
         fill(&mut img, sx - 6, sy - 6, sx + 7, sy + 7, [0, 0, 0]);
         let title = format!("{mission} seed {seed} start {start}");
-        draw_text(&mut img, 8, 8, &title, 2, [0, 0, 0]);
+        draw_text(&mut img, 8, 6, &title, 18, [0, 0, 0]);
         let path = dir.join(format!("trajectories_{mission}.png"));
         save(&img, &path)?;
         written.push(path);

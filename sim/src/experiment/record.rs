@@ -33,6 +33,9 @@ pub struct RunRecord {
     pub start: usize,
     pub start_xy_m: [f64; 2],
     pub planner: String,
+    /// The world's side when not the paper's (absent in older records: the paper's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world_size_m: Option<f32>,
     pub success: bool,
     /// Mean CR over the mission's tasks (a failed task counts 0), as the paper scores it.
     pub mean_cr: f64,
@@ -60,6 +63,7 @@ impl RunRecord {
             start: spec.start,
             start_xy_m: spec.start_xy_m,
             planner: spec.planner.clone(),
+            world_size_m: spec.world_size_m,
             success: result.success,
             mean_cr: result.mean_cr,
             time_s: result.tasks.iter().map(|t| t.sim_time_s).sum(),

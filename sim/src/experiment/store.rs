@@ -103,6 +103,7 @@ pub(crate) mod tests_support {
             start: 0,
             start_xy_m: [1.0, 2.0],
             planner: "halo".to_owned(),
+            world_size_m: None,
             success: true,
             mean_cr: 0.5,
             time_s: 100.0,

@@ -183,11 +183,13 @@ fn ci_text(ci: &MeanCi, digits: usize) -> String {
     }
 }
 
-fn display_name(planner: &str) -> String {
+pub(super) fn display_name(planner: &str) -> String {
     match planner {
         "halo" => "HALO".to_owned(),
         "fuel" => "FUEL".to_owned(),
         "vlfm" => "VLFM".to_owned(),
+        "fuel-simple" => "FUEL (simplified)".to_owned(),
+        "gain" => "Gain (ours)".to_owned(),
         other => {
             let mut c = other.chars();
             c.next()

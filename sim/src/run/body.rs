@@ -8,7 +8,7 @@ use halo_tasks::config::MissionConfig;
 use crate::config::SimSetup;
 use halo_tasks::link::{Enu, LocalFrame};
 use halo_tasks::mapping::{RelevancyGrid, SemanticMap};
-use halo_tasks::mission::{Termination, termination_for};
+use halo_tasks::mission::{MapCore, Termination, termination_for};
 use nalgebra::Isometry3;
 
 use super::estimate::EstimateError;
@@ -273,20 +273,14 @@ impl Platform for SimBody {
         Ok(termination_for(&self.mission, goals_m))
     }
 
-    fn end_task(
-        &mut self,
-        _index: usize,
-        found: bool,
-        reason: &str,
-        now_ns: u64,
-        map: &SemanticMap,
-    ) {
+    fn end_task(&mut self, _index: usize, found: bool, reason: &str, now_ns: u64, core: &MapCore) {
+        let map = &core.map;
         let Some(task) = self.scored.take() else {
             return;
         };
         let here = self.vehicle.odometry();
         let travelled_m = here.distance_travelled_m - task.start_distance_m;
-        let signal = task.signal.finish(map, travelled_m);
+        let signal = task.signal.finish(map, &core.relevancy, travelled_m);
         self.results.push(TaskResult {
             text: task.text,
             goals: task.goals,

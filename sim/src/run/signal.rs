@@ -33,7 +33,19 @@ pub struct TaskSignal {
     pub approach_m: f64,
     /// A goal's cell was mapped before the task ended.
     pub goal_mapped: bool,
+    /// When the task ended: the highest relevancy of a known cell within `GOAL_NEAR_M` of a
+    /// goal (`None`: none known), and the 99th percentile of the known cells farther than
+    /// `ELSEWHERE_M` from every goal. Their gap is how clearly the map singles the goal out.
+    #[serde(default)]
+    pub goal_peak: Option<f32>,
+    #[serde(default)]
+    pub elsewhere_q99: Option<f32>,
 }
+
+/// Cells this close to a goal's centroid are the goal's.
+const GOAL_NEAR_M: f32 = 5.0;
+/// Cells this far from every goal are elsewhere.
+const ELSEWHERE_M: f32 = 30.0;
 
 /// The signal of a task under way.
 #[derive(Debug, Clone)]
@@ -74,11 +86,17 @@ impl SignalTrace {
     }
 
     /// The task ended after `travelled_m`; a goal first known at the end counts as seen there.
-    pub fn finish(mut self, map: &SemanticMap, travelled_m: f64) -> TaskSignal {
+    pub fn finish(
+        mut self,
+        map: &SemanticMap,
+        relevancy: &RelevancyGrid,
+        travelled_m: f64,
+    ) -> TaskSignal {
         if self.seen_at_m.is_none() && !self.goals_m.is_empty() && self.goal_known(map) {
             self.seen_at_m = Some(travelled_m);
         }
         let search_m = self.seen_at_m.unwrap_or(travelled_m).min(travelled_m);
+        let (goal_peak, elsewhere_q99) = separation(map, relevancy, &self.goals_m);
         TaskSignal {
             plans_before_seen: self.samples,
             auc_before_seen: (self.samples > 0).then(|| self.auc_sum / f64::from(self.samples)),
@@ -86,6 +104,8 @@ impl SignalTrace {
             search_m,
             approach_m: travelled_m - search_m,
             goal_mapped: self.seen_at_m.is_some(),
+            goal_peak,
+            elsewhere_q99,
         }
     }
 
@@ -97,6 +117,32 @@ impl SignalTrace {
     }
 }
 
+/// (the goal's highest known relevancy, the 99th percentile elsewhere).
+fn separation(
+    map: &SemanticMap,
+    relevancy: &RelevancyGrid,
+    goals_m: &[[f32; 2]],
+) -> (Option<f32>, Option<f32>) {
+    if goals_m.is_empty() {
+        return (None, None);
+    }
+    let values = relevancy.values();
+    let mut peak: Option<f32> = None;
+    let mut elsewhere = Vec::new();
+    for (cell, d) in known_cells_by_goal_distance(map, goals_m) {
+        if d <= GOAL_NEAR_M {
+            peak = Some(peak.map_or(values[cell], |p| p.max(values[cell])));
+        } else if d > ELSEWHERE_M {
+            elsewhere.push(values[cell]);
+        }
+    }
+    let q99 = (!elsewhere.is_empty()).then(|| {
+        let k = ((elsewhere.len() - 1) as f64 * 0.99).round() as usize;
+        *elsewhere.select_nth_unstable_by(k, f32::total_cmp).1
+    });
+    (peak, q99)
+}
+
 /// The ROC AUC of relevancy as a classifier of "nearer to a goal than the median known
 /// cell", over the known cells; `None` with too few cells or no spread in distance.
 pub fn goal_direction_auc(
@@ -104,7 +150,6 @@ pub fn goal_direction_auc(
     relevancy: &RelevancyGrid,
     goals_m: &[[f32; 2]],
 ) -> Option<f64> {
-    let g = map.geometry();
     let values = relevancy.values();
     let known = map.known_cells();
     if known < MIN_CELLS || goals_m.is_empty() {
@@ -112,30 +157,36 @@ pub fn goal_direction_auc(
     }
     let stride = known.div_ceil(MAX_CELLS);
     let mut cells: Vec<(f32, f32)> = Vec::with_capacity(known / stride + 1);
-    let mut seen = 0usize;
-    for (word_index, &word) in map.known_mask().iter().enumerate() {
-        let mut bits = word;
-        while bits != 0 {
-            let bit = bits.trailing_zeros() as usize;
-            bits &= bits - 1;
-            seen += 1;
-            if !seen.is_multiple_of(stride) {
-                continue;
-            }
-            let cell = word_index * 32 + bit;
-            let (ix, iy) = (
-                (cell % g.width as usize) as u32,
-                (cell / g.width as usize) as u32,
-            );
-            let [x, y] = map.cell_centre(ix, iy);
-            let distance = goals_m
-                .iter()
-                .map(|q| (q[0] - x).hypot(q[1] - y))
-                .fold(f32::INFINITY, f32::min);
+    for (k, (cell, distance)) in known_cells_by_goal_distance(map, goals_m).enumerate() {
+        if (k + 1).is_multiple_of(stride) {
             cells.push((distance, values[cell]));
         }
     }
     auc_of_nearer_half(&mut cells)
+}
+
+/// Every known cell's index, with its distance to the nearest of `goals_m`.
+fn known_cells_by_goal_distance<'a>(
+    map: &'a SemanticMap,
+    goals_m: &'a [[f32; 2]],
+) -> impl Iterator<Item = (usize, f32)> + 'a {
+    let width = map.geometry().width as usize;
+    map.known_mask()
+        .iter()
+        .enumerate()
+        .flat_map(|(word_index, &word)| {
+            (0..32)
+                .filter(move |bit| word >> bit & 1 == 1)
+                .map(move |bit| word_index * 32 + bit)
+        })
+        .map(move |cell| {
+            let [x, y] = map.cell_centre((cell % width) as u32, (cell / width) as u32);
+            let d = goals_m
+                .iter()
+                .map(|q| (q[0] - x).hypot(q[1] - y))
+                .fold(f32::INFINITY, f32::min);
+            (cell, d)
+        })
 }
 
 /// `cells`: (distance to the goal, relevancy). The nearer half (below the median distance)

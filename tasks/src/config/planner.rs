@@ -6,7 +6,8 @@ use super::check::{Checker, Validate};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerConfig {
-    /// Planner by name: `halo`, or a baseline (`coverage`, `frontier`, `fuel`, `vlfm`).
+    /// Planner by name: `halo`, `gain` (halo-rs's own), or a baseline (`coverage`,
+    /// `frontier`, `fuel`, `fuel-simple`, `vlfm`).
     pub name: String,
     pub region_size_m: f64,
     /// Relevancy below this is zeroed before a region's utility (its mean) is taken.
@@ -30,6 +31,27 @@ pub struct PlannerConfig {
     pub vlfm_radius_m: f64,
     /// VLFM baseline: another frontier must beat the current one's score by more than this.
     pub vlfm_hysteresis: f64,
+    /// FUEL baseline: the fastest turn its time cost allows, degrees per second.
+    pub fuel_max_yaw_rate_dps: f64,
+    /// FUEL baseline: viewpoints kept per frontier cluster (the best-covering ones).
+    pub fuel_viewpoints_per_cluster: u32,
+    /// FUEL baseline: clusters of the global tour whose viewpoints are refined together.
+    pub fuel_refine_clusters: u32,
+    /// FUEL baseline: the tour is replanned after flying this far (or when it is flown).
+    pub fuel_replan_m: f64,
+    /// Gain planner: a mapped cell at least this relevant is flown to before any frontier.
+    pub gain_peak_threshold: f64,
+    /// Gain planner: how much the relevancy near a frontier multiplies its view gain.
+    pub gain_relevancy_weight: f64,
+    /// Gain planner: known cells this close to a frontier make its nearby relevancy.
+    pub gain_near_radius_m: f64,
+    /// Gain planner: added to every distance (a frontier beside the vehicle is not worth
+    /// infinitely more).
+    pub gain_slack_m: f64,
+    /// Gain planner: another frontier must score this many times the current one's.
+    pub gain_switch_ratio: f64,
+    /// Gain planner: a relevant place within this of one already flown to is spent.
+    pub gain_visited_radius_m: f64,
 }
 
 impl Default for PlannerConfig {
@@ -49,11 +71,29 @@ impl Default for PlannerConfig {
             coverage_overlap: 0.2,
             vlfm_radius_m: 3.0,
             vlfm_hysteresis: 0.01,
+            fuel_max_yaw_rate_dps: 90.0,
+            fuel_viewpoints_per_cluster: 3,
+            fuel_refine_clusters: 3,
+            fuel_replan_m: 10.0,
+            gain_peak_threshold: 0.6,
+            gain_relevancy_weight: 4.0,
+            gain_near_radius_m: 10.0,
+            gain_slack_m: 10.0,
+            gain_switch_ratio: 1.3,
+            gain_visited_radius_m: 10.0,
         }
     }
 }
 
-pub const PLANNERS: [&str; 5] = ["halo", "coverage", "frontier", "fuel", "vlfm"];
+pub const PLANNERS: [&str; 7] = [
+    "halo",
+    "gain",
+    "coverage",
+    "frontier",
+    "fuel",
+    "fuel-simple",
+    "vlfm",
+];
 
 impl Validate for PlannerConfig {
     fn validate(&self, check: &mut Checker) {
@@ -112,5 +152,52 @@ impl Validate for PlannerConfig {
         }
         check.positive("vlfm_radius_m", self.vlfm_radius_m, "metres");
         check.non_negative("vlfm_hysteresis", self.vlfm_hysteresis, "a relevancy");
+        check.positive("fuel_replan_m", self.fuel_replan_m, "metres");
+        check.positive(
+            "fuel_max_yaw_rate_dps",
+            self.fuel_max_yaw_rate_dps,
+            "degrees/s",
+        );
+        if !(1..=8).contains(&self.fuel_viewpoints_per_cluster) {
+            check.fail(
+                "fuel_viewpoints_per_cluster",
+                format!("expected 1..=8, got {}", self.fuel_viewpoints_per_cluster),
+            );
+        }
+        // The refinement is exhaustive: viewpoints^clusters combinations.
+        if !(1..=4).contains(&self.fuel_refine_clusters) {
+            check.fail(
+                "fuel_refine_clusters",
+                format!("expected 1..=4, got {}", self.fuel_refine_clusters),
+            );
+        }
+        check.within(
+            "gain_peak_threshold",
+            self.gain_peak_threshold,
+            0.0,
+            1.0,
+            "a relevancy",
+        );
+        check.non_negative(
+            "gain_relevancy_weight",
+            self.gain_relevancy_weight,
+            "a weight",
+        );
+        check.positive("gain_near_radius_m", self.gain_near_radius_m, "metres");
+        check.positive("gain_slack_m", self.gain_slack_m, "metres");
+        if self.gain_switch_ratio.is_nan() || self.gain_switch_ratio < 1.0 {
+            check.fail(
+                "gain_switch_ratio",
+                format!(
+                    "expected at least 1 (below, the planner would leave a target for a worse one), got {}",
+                    self.gain_switch_ratio
+                ),
+            );
+        }
+        check.positive(
+            "gain_visited_radius_m",
+            self.gain_visited_radius_m,
+            "metres",
+        );
     }
 }

@@ -103,6 +103,16 @@ impl SemanticMap {
         self.features.bytes() as f64 / self.known_area_m2()
     }
 
+    /// Marks a cell known directly: hand-built maps for the planners' unit tests.
+    #[cfg(test)]
+    pub(crate) fn mark_known(&mut self, ix: u32, iy: u32) {
+        let cell = (iy * self.geometry.width + ix) as usize;
+        if self.known[cell / 32] >> (cell % 32) & 1 == 0 {
+            self.known[cell / 32] |= 1 << (cell % 32);
+            self.known_cells += 1;
+        }
+    }
+
     /// The cell containing world point (x, y), if inside the map.
     pub fn cell_of(&self, x: f32, y: f32) -> Option<(u32, u32)> {
         let g = &self.geometry;

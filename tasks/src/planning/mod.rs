@@ -1,15 +1,19 @@
 //! Where to fly next. One [`Planner`] trait, chosen by name; HALO's hierarchical planner
 //! ([`HaloPlanner`]: regions, then an ATSP tour over the chosen region's frontiers) is the
-//! default, the baselines of the experiments implement the same trait.
+//! default; halo-rs's own ([`GainPlanner`]: relevancy-weighted view gain, relevant places
+//! first) and the baselines of the experiments implement the same trait.
 
 pub mod atsp;
 pub mod baselines;
+mod gain;
 mod halo;
 mod regions;
 mod tour;
+mod view;
 
 use serde::Serialize;
 
+pub use gain::{GainParams, GainPlanner};
 pub use halo::HaloPlanner;
 pub use regions::{Region, RegionKind, RegionLattice, RegionParams, choose_region, distance};
 pub use tour::open_tour;
@@ -78,6 +82,20 @@ pub fn planner_by_name(config: &HaloConfig) -> Result<Box<dyn Planner>, Error> {
     };
     match p.name.as_str() {
         "halo" => Ok(Box::new(HaloPlanner::new(p))),
+        "gain" => {
+            let (width_m, height_m) = config.camera.footprint_m(config.vehicle.altitude_m);
+            Ok(Box::new(GainPlanner::new(GainParams {
+                view_radius_m: (width_m.min(height_m) / 2.0) as f32,
+                peak_threshold: p.gain_peak_threshold as f32,
+                relevancy_weight: p.gain_relevancy_weight as f32,
+                near_radius_m: p.gain_near_radius_m as f32,
+                slack_m: p.gain_slack_m as f32,
+                switch_ratio: p.gain_switch_ratio as f32,
+                visited_radius_m: p.gain_visited_radius_m as f32,
+                min_distance_m,
+                track_radius_m,
+            })))
+        }
         "coverage" => {
             let (width_m, _) = config.camera.footprint_m(config.vehicle.altitude_m);
             Ok(Box::new(baselines::CoveragePlanner::new(
@@ -89,7 +107,22 @@ pub fn planner_by_name(config: &HaloConfig) -> Result<Box<dyn Planner>, Error> {
             min_distance_m,
             track_radius_m,
         ))),
-        "fuel" => Ok(Box::new(baselines::FuelPlanner::new(
+        "fuel" => {
+            let (width_m, height_m) = config.camera.footprint_m(config.vehicle.altitude_m);
+            Ok(Box::new(baselines::FuelPlanner::new(
+                baselines::FuelParams {
+                    view_radius_m: (width_m.min(height_m) / 2.0) as f32,
+                    max_speed_mps: config.vehicle.max_speed_mps as f32,
+                    max_yaw_rate_dps: p.fuel_max_yaw_rate_dps as f32,
+                    viewpoints_per_cluster: p.fuel_viewpoints_per_cluster as usize,
+                    refine_clusters: p.fuel_refine_clusters as usize,
+                    min_distance_m,
+                    replan_m: p.fuel_replan_m as f32,
+                },
+                solver,
+            )))
+        }
+        "fuel-simple" => Ok(Box::new(baselines::FuelSimplePlanner::new(
             min_distance_m,
             p.local_replan_m as f32,
             solver,

@@ -6,11 +6,13 @@
 mod coverage;
 mod frontier;
 mod fuel;
+mod fuel_simple;
 mod vlfm;
 
 pub use coverage::{CoveragePlanner, sweep};
 pub use frontier::{FrontierPlanner, nearest};
-pub use fuel::FuelPlanner;
+pub use fuel::{FuelParams, FuelPlanner};
+pub use fuel_simple::FuelSimplePlanner;
 pub use vlfm::{VlfmPlanner, frontier_score};
 
 #[cfg(test)]

@@ -1,0 +1,212 @@
+//! Relevancy-weighted view gain: halo-rs's own planner (issue 21), not HALO's.
+//!
+//! Two facts from the simulator's signal metric shaped it. Before a goal is in view the
+//! relevancy map barely points at it (goal-direction AUC about 0.5 on the easy missions), so
+//! exploring must be efficient on its own: each frontier is worth the unknown ground a
+//! camera footprint centred on it would reveal, per metre flown to it, the way a sweep pays
+//! (no detours for small frontiers). And once something relevant is mapped, the planners
+//! that tour frontiers (HALO's exploration regions included) keep touring: a mapped goal is
+//! flown to only when its region has no frontier left. Here a mapped peak of relevancy is
+//! flown to at once, and the relevancy near a frontier multiplies its worth, so a signal,
+//! where there is one, steers the search.
+//!
+//! Each plan: among the known cells whose relevancy reaches `peak_threshold` and that were
+//! not visited, the best relevancy / distance is the target; else the frontier cluster with
+//! the highest gain x (1 + `relevancy_weight` x nearby relevancy) / (distance + `slack_m`).
+//! The current target is kept until it is reached, gone, or beaten by `switch_ratio`.
+
+use super::regions::distance;
+use super::tour::{candidate_clusters, same_cluster};
+use super::view::unknown_within;
+use super::{LocalPlan, Planner, PlannerInput, Route};
+use crate::Error;
+use crate::mapping::{FrontierCluster, RelevancyGrid, SemanticMap};
+
+/// The planner's knobs (`planner.gain_*` in the config).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GainParams {
+    /// Radius of the ground a frame reveals around where it is taken (half the footprint's
+    /// shorter side: the camera's heading does not matter).
+    pub view_radius_m: f32,
+    /// A mapped cell at least this relevant is flown to before any frontier.
+    pub peak_threshold: f32,
+    /// How much nearby relevancy multiplies a frontier's gain.
+    pub relevancy_weight: f32,
+    /// Known cells this close to a frontier's cells make its nearby relevancy (their mean).
+    pub near_radius_m: f32,
+    /// Added to every distance: a frontier next to the vehicle is not worth infinitely more.
+    pub slack_m: f32,
+    /// Another target must score this many times the current one's to take over.
+    pub switch_ratio: f32,
+    /// Peaks within this of a place already flown to are spent.
+    pub visited_radius_m: f32,
+    pub min_distance_m: f32,
+    pub track_radius_m: f32,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Target {
+    Peak([f32; 2]),
+    Frontier([f32; 2]),
+}
+
+impl Target {
+    fn at(self) -> [f32; 2] {
+        match self {
+            Target::Peak(p) | Target::Frontier(p) => p,
+        }
+    }
+}
+
+#[derive(Debug)]
+pub struct GainPlanner {
+    params: GainParams,
+    target: Option<Target>,
+    /// Peaks flown to during this task.
+    visited: Vec<[f32; 2]>,
+}
+
+impl GainPlanner {
+    pub fn new(params: GainParams) -> Self {
+        Self {
+            params,
+            target: None,
+            visited: Vec::new(),
+        }
+    }
+
+    /// The best unvisited relevant cell by relevancy / distance, on a 2-cell stride (peaks
+    /// are objects of several cells).
+    fn best_peak(&self, input: &PlannerInput<'_>) -> Option<([f32; 2], f32)> {
+        let map = input.map;
+        let g = map.geometry();
+        let mut best: Option<([f32; 2], f32)> = None;
+        for iy in (0..g.height).step_by(2) {
+            for ix in (0..g.width).step_by(2) {
+                let r = input.relevancy.at(ix, iy);
+                if r < self.params.peak_threshold || !map.is_known(ix, iy) {
+                    continue;
+                }
+                let p = map.cell_centre(ix, iy);
+                if self
+                    .visited
+                    .iter()
+                    .any(|v| distance(*v, p) < self.params.visited_radius_m)
+                {
+                    continue;
+                }
+                let score = r / (distance(p, input.vehicle_m) + self.params.slack_m);
+                if best.is_none_or(|(_, s)| score > s) {
+                    best = Some((p, score));
+                }
+            }
+        }
+        best
+    }
+
+    fn frontier_score(&self, input: &PlannerInput<'_>, cluster: &FrontierCluster) -> f32 {
+        let gain = unknown_within(input.map, cluster.centroid_m, self.params.view_radius_m);
+        let near = mean_relevancy_near(
+            cluster,
+            input.map,
+            input.relevancy,
+            self.params.near_radius_m,
+        );
+        gain as f32 * (1.0 + self.params.relevancy_weight * near)
+            / (distance(cluster.centroid_m, input.vehicle_m) + self.params.slack_m)
+    }
+
+    fn best_frontier<'a>(
+        &self,
+        input: &PlannerInput<'_>,
+        clusters: &[&'a FrontierCluster],
+    ) -> Option<(&'a FrontierCluster, f32)> {
+        clusters
+            .iter()
+            .map(|c| (*c, self.frontier_score(input, c)))
+            .filter(|(_, s)| *s > 0.0)
+            .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.id.cmp(&a.0.id)))
+    }
+
+    fn route_to(&mut self, target: Target) -> LocalPlan {
+        self.target = Some(target);
+        LocalPlan::Route(Route {
+            waypoints_m: vec![target.at()],
+            region: None,
+        })
+    }
+}
+
+/// Mean relevancy of the known cells within `radius_m` of the cluster's bounding box.
+fn mean_relevancy_near(
+    cluster: &FrontierCluster,
+    map: &SemanticMap,
+    relevancy: &RelevancyGrid,
+    radius_m: f32,
+) -> f32 {
+    let g = map.geometry();
+    let r = (radius_m / g.cell_size).ceil() as u32;
+    let b = &cluster.bbox;
+    let (x0, y0) = (b.min_x.saturating_sub(r), b.min_y.saturating_sub(r));
+    let x1 = (b.max_x + r).min(g.width - 1);
+    let y1 = (b.max_y + r).min(g.height - 1);
+    let (mut sum, mut n) = (0.0f32, 0u32);
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            if map.is_known(x, y) {
+                sum += relevancy.at(x, y);
+                n += 1;
+            }
+        }
+    }
+    if n == 0 { 0.0 } else { sum / n as f32 }
+}
+
+impl Planner for GainPlanner {
+    fn name(&self) -> &'static str {
+        "gain"
+    }
+
+    fn reset(&mut self) {
+        self.target = None;
+        self.visited.clear();
+    }
+
+    fn plan_local(&mut self, input: &PlannerInput<'_>) -> Result<LocalPlan, Error> {
+        let p = self.params;
+        // A peak reached and the task still open: it was not the goal.
+        if let Some(Target::Peak(at)) = self.target
+            && (input.route_done || distance(at, input.vehicle_m) < p.visited_radius_m)
+        {
+            self.visited.push(at);
+            self.target = None;
+        }
+        if let Some(peak) = self.best_peak(input) {
+            return Ok(match self.target {
+                Some(Target::Peak(at)) if distance(at, peak.0) < p.visited_radius_m => {
+                    LocalPlan::Keep
+                }
+                _ => self.route_to(Target::Peak(peak.0)),
+            });
+        }
+        let clusters: Vec<&FrontierCluster> = candidate_clusters(input, p.min_distance_m).collect();
+        let Some((best, best_score)) = self.best_frontier(input, &clusters) else {
+            self.target = None;
+            return Ok(LocalPlan::Exhausted(
+                "no frontier with unknown ground beyond it and no relevant place left".to_owned(),
+            ));
+        };
+        if let Some(Target::Frontier(at)) = self.target
+            && !input.route_done
+            && let Some(current) = same_cluster(&clusters, at, p.track_radius_m)
+            && best_score <= p.switch_ratio * self.frontier_score(input, current)
+        {
+            return Ok(LocalPlan::Keep);
+        }
+        Ok(self.route_to(Target::Frontier(best.centroid_m)))
+    }
+}
+
+#[cfg(test)]
+#[path = "gain_tests.rs"]
+mod tests;

@@ -1,0 +1,177 @@
+//! The gain planner on hand-built maps: a 100 m square at 1 m cells, known cells and
+//! relevancy painted by hand, frontier clusters placed by hand.
+#![allow(clippy::unwrap_used)]
+
+use halo_kernels::GridGeometry;
+
+use super::*;
+use crate::config::FeatureStorage;
+use crate::mapping::frontiers::CellRect;
+
+fn map_known(known: impl Fn(u32, u32) -> bool) -> SemanticMap {
+    let geometry = GridGeometry {
+        origin_x: 0.0,
+        origin_y: 0.0,
+        cell_size: 1.0,
+        width: 100,
+        height: 100,
+    };
+    let mut map = SemanticMap::new(geometry, 8, 4, FeatureStorage::F32, 0.5, 0);
+    for iy in 0..100 {
+        for ix in 0..100 {
+            if known(ix, iy) {
+                map.mark_known(ix, iy);
+            }
+        }
+    }
+    map
+}
+
+fn relevancy(map: &SemanticMap, values: impl Fn(u32, u32) -> f32) -> RelevancyGrid {
+    let mut grid = RelevancyGrid::new(map, Vec::new(), 10.0);
+    grid.set_values(values);
+    grid
+}
+
+/// A vertical run of frontier cells at column `x`, rows `y..y + 5`.
+fn cluster(id: u64, x: u32, y: u32) -> FrontierCluster {
+    FrontierCluster {
+        id,
+        cells: (y..y + 5).map(|k| (x, k)).collect(),
+        centroid_m: [x as f32 + 0.5, y as f32 + 2.5],
+        bbox: CellRect {
+            min_x: x,
+            min_y: y,
+            max_x: x,
+            max_y: y + 4,
+        },
+    }
+}
+
+fn planner() -> GainPlanner {
+    GainPlanner::new(GainParams {
+        view_radius_m: 15.0,
+        peak_threshold: 0.6,
+        relevancy_weight: 4.0,
+        near_radius_m: 10.0,
+        slack_m: 10.0,
+        switch_ratio: 1.3,
+        visited_radius_m: 10.0,
+        min_distance_m: 2.0,
+        track_radius_m: 5.0,
+    })
+}
+
+fn input<'a>(
+    map: &'a SemanticMap,
+    relevancy: &'a RelevancyGrid,
+    frontiers: &'a [FrontierCluster],
+    vehicle_m: [f32; 2],
+    route_done: bool,
+) -> PlannerInput<'a> {
+    PlannerInput {
+        map,
+        relevancy,
+        frontiers,
+        vehicle_m,
+        route_done,
+    }
+}
+
+fn first_waypoint(plan: LocalPlan) -> [f32; 2] {
+    match plan {
+        LocalPlan::Route(r) => r.waypoints_m[0],
+        other => panic!("expected a route, got {other:?}"),
+    }
+}
+
+#[test]
+fn the_frontier_that_reveals_more_per_metre_wins() {
+    // Known: everything west of x = 70 and the strip y < 20 east of it. A frontier at the
+    // edge of the big unknown block beats an equally far one whose view is mostly known.
+    let map = map_known(|x, y| x < 70 || y < 20);
+    let rel = relevancy(&map, |_, _| 0.1);
+    let open = cluster(1, 70, 60);
+    let mostly_known = cluster(2, 30, 60);
+    let frontiers = [mostly_known, open];
+    let mut p = planner();
+    let at = first_waypoint(
+        p.plan_local(&input(&map, &rel, &frontiers, [50.0, 62.5], false))
+            .unwrap(),
+    );
+    assert_eq!(at, [70.5, 62.5]);
+}
+
+#[test]
+fn relevancy_near_a_frontier_outweighs_a_shorter_flight() {
+    // Known: the band 15 <= x < 50, unknown on both sides; the vehicle is nearer the east.
+    let map = map_known(|x, _| (15..50).contains(&x));
+    let frontiers = [cluster(1, 15, 60), cluster(2, 50, 60)];
+    let flat = relevancy(&map, |_, _| 0.05);
+    let mut p = planner();
+    let plan = p
+        .plan_local(&input(&map, &flat, &frontiers, [35.0, 62.5], false))
+        .unwrap();
+    assert_eq!(first_waypoint(plan), [50.5, 62.5]);
+    // Relevant ground beside the western frontier: it takes over.
+    let rel = relevancy(&map, |x, y| if x < 20 && y > 50 { 0.5 } else { 0.05 });
+    let mut p = planner();
+    let plan = p
+        .plan_local(&input(&map, &rel, &frontiers, [35.0, 62.5], false))
+        .unwrap();
+    assert_eq!(first_waypoint(plan), [15.5, 62.5]);
+}
+
+#[test]
+fn a_mapped_relevant_place_comes_before_any_frontier_and_only_once() {
+    let map = map_known(|x, _| x < 60);
+    let rel = relevancy(&map, |x, y| {
+        if (20..22).contains(&x) && (80..82).contains(&y) {
+            0.9
+        } else {
+            0.1
+        }
+    });
+    let frontiers = [cluster(1, 60, 40)];
+    let mut p = planner();
+    let at = first_waypoint(
+        p.plan_local(&input(&map, &rel, &frontiers, [55.0, 42.0], false))
+            .unwrap(),
+    );
+    assert!(
+        (at[0] - 20.5).abs() <= 1.0 && (at[1] - 80.5).abs() <= 1.0,
+        "{at:?}"
+    );
+    // Still on the way: the target stands.
+    assert_eq!(
+        p.plan_local(&input(&map, &rel, &frontiers, [40.0, 60.0], false))
+            .unwrap(),
+        LocalPlan::Keep
+    );
+    // Reached and the task is still open: not the goal; the frontier is next.
+    let at = first_waypoint(
+        p.plan_local(&input(&map, &rel, &frontiers, [21.0, 81.0], true))
+            .unwrap(),
+    );
+    assert_eq!(at, [60.5, 42.5]);
+    // A new task forgets what was visited.
+    p.reset();
+    let at = first_waypoint(
+        p.plan_local(&input(&map, &rel, &frontiers, [55.0, 42.0], false))
+            .unwrap(),
+    );
+    assert!((at[0] - 20.5).abs() <= 1.0, "{at:?}");
+}
+
+#[test]
+fn with_nothing_unknown_and_nothing_relevant_it_is_exhausted() {
+    let map = map_known(|_, _| true);
+    let rel = relevancy(&map, |_, _| 0.1);
+    let frontiers = [cluster(1, 50, 50)];
+    let mut p = planner();
+    assert!(matches!(
+        p.plan_local(&input(&map, &rel, &frontiers, [10.0, 10.0], false))
+            .unwrap(),
+        LocalPlan::Exhausted(_)
+    ));
+}
