@@ -80,22 +80,23 @@ pub fn planner_by_name(config: &HaloConfig) -> Result<Box<dyn Planner>, Error> {
         exact_max_nodes: p.atsp_exact_max_nodes as usize,
         iteration_budget: p.atsp_heuristic_iterations as usize,
     };
+    // What a frame reveals around where it is taken: the footprint's inscribed circle
+    // (the gain and FUEL planners' coverage, whatever the heading).
+    let (width_m, height_m) = config.camera.footprint_m(config.vehicle.altitude_m);
+    let view_radius_m = (width_m.min(height_m) / 2.0) as f32;
     match p.name.as_str() {
         "halo" => Ok(Box::new(HaloPlanner::new(p))),
-        "gain" => {
-            let (width_m, height_m) = config.camera.footprint_m(config.vehicle.altitude_m);
-            Ok(Box::new(GainPlanner::new(GainParams {
-                view_radius_m: (width_m.min(height_m) / 2.0) as f32,
-                peak_threshold: p.gain_peak_threshold as f32,
-                relevancy_weight: p.gain_relevancy_weight as f32,
-                near_radius_m: p.gain_near_radius_m as f32,
-                slack_m: p.gain_slack_m as f32,
-                switch_ratio: p.gain_switch_ratio as f32,
-                visited_radius_m: p.gain_visited_radius_m as f32,
-                min_distance_m,
-                track_radius_m,
-            })))
-        }
+        "gain" => Ok(Box::new(GainPlanner::new(GainParams {
+            view_radius_m,
+            peak_threshold: p.gain_peak_threshold as f32,
+            relevancy_weight: p.gain_relevancy_weight as f32,
+            near_radius_m: p.gain_near_radius_m as f32,
+            slack_m: p.gain_slack_m as f32,
+            switch_ratio: p.gain_switch_ratio as f32,
+            visited_radius_m: p.gain_visited_radius_m as f32,
+            min_distance_m,
+            track_radius_m,
+        }))),
         "coverage" => {
             let (width_m, _) = config.camera.footprint_m(config.vehicle.altitude_m);
             Ok(Box::new(baselines::CoveragePlanner::new(
@@ -107,21 +108,18 @@ pub fn planner_by_name(config: &HaloConfig) -> Result<Box<dyn Planner>, Error> {
             min_distance_m,
             track_radius_m,
         ))),
-        "fuel" => {
-            let (width_m, height_m) = config.camera.footprint_m(config.vehicle.altitude_m);
-            Ok(Box::new(baselines::FuelPlanner::new(
-                baselines::FuelParams {
-                    view_radius_m: (width_m.min(height_m) / 2.0) as f32,
-                    max_speed_mps: config.vehicle.max_speed_mps as f32,
-                    max_yaw_rate_dps: p.fuel_max_yaw_rate_dps as f32,
-                    viewpoints_per_cluster: p.fuel_viewpoints_per_cluster as usize,
-                    refine_clusters: p.fuel_refine_clusters as usize,
-                    min_distance_m,
-                    replan_m: p.fuel_replan_m as f32,
-                },
-                solver,
-            )))
-        }
+        "fuel" => Ok(Box::new(baselines::FuelPlanner::new(
+            baselines::FuelParams {
+                view_radius_m,
+                max_speed_mps: config.vehicle.max_speed_mps as f32,
+                max_yaw_rate_dps: p.fuel_max_yaw_rate_dps as f32,
+                viewpoints_per_cluster: p.fuel_viewpoints_per_cluster as usize,
+                refine_clusters: p.fuel_refine_clusters as usize,
+                min_distance_m,
+                replan_m: p.fuel_replan_m as f32,
+            },
+            solver,
+        ))),
         "fuel-simple" => Ok(Box::new(baselines::FuelSimplePlanner::new(
             min_distance_m,
             p.local_replan_m as f32,
