@@ -36,8 +36,12 @@ stage_background() {
     echo "::: stage $name (beside the next stages, log $log): $*"
     ci_background_start[$name]=$(date +%s)
     ci_background_log[$name]="$log"
-    # Its own process group, so stopping it stops the builds it started too.
-    setsid "$@" >"$log" 2>&1 &
+    # Its own process group, so stopping it stops the builds it started too; not its own
+    # session (setsid): with the kernel's autogroup scheduling a new session is a new CPU
+    # group with an equal share, and the stage's `nice -n 19` would then no longer yield the
+    # cores to the native build and tests.
+    python3 -c 'import os, sys; os.setpgid(0, 0); os.execvp(sys.argv[1], sys.argv[1:])' \
+        "$@" >"$log" 2>&1 &
     ci_background_pid[$name]=$!
 }
 
