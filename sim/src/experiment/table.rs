@@ -189,6 +189,7 @@ pub(super) fn display_name(planner: &str) -> String {
         "fuel" => "FUEL".to_owned(),
         "vlfm" => "VLFM".to_owned(),
         "fuel-simple" => "FUEL (simplified)".to_owned(),
+        "vlfm-simple" => "VLFM (simplified)".to_owned(),
         "gain" => "Gain (ours)".to_owned(),
         other => {
             let mut c = other.chars();

@@ -7,7 +7,7 @@ use super::check::{Checker, Validate};
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerConfig {
     /// Planner by name: `halo`, `gain` (halo-rs's own), or a baseline (`coverage`,
-    /// `frontier`, `fuel`, `fuel-simple`, `vlfm`).
+    /// `frontier`, `fuel`, `fuel-simple`, `vlfm`, `vlfm-simple`).
     pub name: String,
     pub region_size_m: f64,
     /// Relevancy below this is zeroed before a region's utility (its mean) is taken.
@@ -27,10 +27,17 @@ pub struct PlannerConfig {
     pub atsp_heuristic_iterations: u32,
     /// Coverage baseline: side overlap of neighbouring lanes, as a fraction of the footprint.
     pub coverage_overlap: f64,
-    /// VLFM baseline: a frontier's score is the median relevancy of known cells this close.
+    /// Simplified VLFM: a frontier's score is the median relevancy of known cells this close.
     pub vlfm_radius_m: f64,
-    /// VLFM baseline: another frontier must beat the current one's score by more than this.
+    /// VLFM: the frontier being flown to is kept unless its value falls by more than this
+    /// (simplified VLFM: unless another beats its score by more than this).
     pub vlfm_hysteresis: f64,
+    /// VLFM: a mapped cell this relevant stands in for its object detector firing.
+    pub vlfm_detect_threshold: f64,
+    /// VLFM: a frontier's value is the value map's highest within this of its midpoint.
+    pub vlfm_waypoint_radius_m: f64,
+    /// VLFM: a detection within this of one already flown to is spent.
+    pub vlfm_visited_radius_m: f64,
     /// FUEL baseline: the fastest turn its time cost allows, degrees per second.
     pub fuel_max_yaw_rate_dps: f64,
     /// FUEL baseline: viewpoints kept per frontier cluster (the best-covering ones).
@@ -71,6 +78,9 @@ impl Default for PlannerConfig {
             coverage_overlap: 0.2,
             vlfm_radius_m: 3.0,
             vlfm_hysteresis: 0.01,
+            vlfm_detect_threshold: 0.6,
+            vlfm_waypoint_radius_m: 1.0,
+            vlfm_visited_radius_m: 10.0,
             fuel_max_yaw_rate_dps: 90.0,
             fuel_viewpoints_per_cluster: 3,
             fuel_refine_clusters: 3,
@@ -85,7 +95,7 @@ impl Default for PlannerConfig {
     }
 }
 
-pub const PLANNERS: [&str; 7] = [
+pub const PLANNERS: [&str; 8] = [
     "halo",
     "gain",
     "coverage",
@@ -93,6 +103,7 @@ pub const PLANNERS: [&str; 7] = [
     "fuel",
     "fuel-simple",
     "vlfm",
+    "vlfm-simple",
 ];
 
 impl Validate for PlannerConfig {
@@ -152,6 +163,23 @@ impl Validate for PlannerConfig {
         }
         check.positive("vlfm_radius_m", self.vlfm_radius_m, "metres");
         check.non_negative("vlfm_hysteresis", self.vlfm_hysteresis, "a relevancy");
+        check.within(
+            "vlfm_detect_threshold",
+            self.vlfm_detect_threshold,
+            0.0,
+            1.0,
+            "a relevancy",
+        );
+        check.positive(
+            "vlfm_waypoint_radius_m",
+            self.vlfm_waypoint_radius_m,
+            "metres",
+        );
+        check.positive(
+            "vlfm_visited_radius_m",
+            self.vlfm_visited_radius_m,
+            "metres",
+        );
         check.positive("fuel_replan_m", self.fuel_replan_m, "metres");
         check.positive(
             "fuel_max_yaw_rate_dps",

@@ -2,10 +2,11 @@
 //! frame by frame through the kernels crate.
 
 use halo_kernels::{
-    Backprojection, CellBox, DepthFrame, FeatureMap, FusedCells, GridGeometry, Kernels,
+    Backprojection, CellBox, DepthFrame, FeatureMap, FusedCells, GridGeometry, Intrinsics, Kernels,
 };
 
 use super::features::FeatureTiles;
+use super::view::{FrameView, frame_view};
 use crate::Error;
 use crate::config::FeatureStorage;
 
@@ -186,6 +187,17 @@ impl SemanticMap {
             touched_cells: self.fused.cells.len(),
             newly_known,
         })
+    }
+
+    /// What the frame last fused saw (call it right after [`Self::fuse`], with that frame's
+    /// intrinsics and features).
+    pub fn last_frame_view(&self, intrinsics: &Intrinsics, features: &FeatureMap<'_>) -> FrameView {
+        frame_view(
+            &self.backprojection,
+            intrinsics,
+            features,
+            self.geometry.width,
+        )
     }
 
     fn count_known_in(&self, b: &CellBox) -> usize {

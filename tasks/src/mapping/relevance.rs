@@ -54,6 +54,17 @@ impl RelevancyGrid {
         }
     }
 
+    /// Sets the task's embedding without rescoring: hand-built maps for the planners' tests.
+    #[cfg(test)]
+    pub(crate) fn set_task_embedding(&mut self, task: Vec<f32>) {
+        self.task = task;
+    }
+
+    /// The task's text embedding (empty before the first task).
+    pub fn task(&self) -> &[f32] {
+        &self.task
+    }
+
     pub fn has_task(&self) -> bool {
         !self.task.is_empty()
     }

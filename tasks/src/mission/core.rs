@@ -165,10 +165,16 @@ impl MapCore {
         };
         let update = self.map.fuse(&mut self.kernels, depth, &features)?;
         self.frames_fused += 1;
+        let mut cells = box_cells(&update.update_box);
+        if self.planner.wants_views() {
+            let view = self.map.last_frame_view(&depth.intrinsics, &features);
+            cells += view.cells.len() as f64;
+            self.planner.observe(view);
+        }
         self.work.add(&Work {
             items: 1.0,
             pixels: f64::from(depth.width) * f64::from(depth.height),
-            cells: box_cells(&update.update_box),
+            cells,
             ..Work::default()
         });
         self.pending_frontier_box.merge(&update.update_box);

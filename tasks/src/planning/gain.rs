@@ -15,6 +15,7 @@
 //! the highest gain x (1 + `relevancy_weight` x nearby relevancy) / (distance + `slack_m`).
 //! The current target is kept until it is reached, gone, or beaten by `switch_ratio`.
 
+use super::peaks::{PeakSearch, best_peak};
 use super::regions::distance;
 use super::tour::{candidate_clusters, same_cluster};
 use super::view::unknown_within;
@@ -75,33 +76,16 @@ impl GainPlanner {
         }
     }
 
-    /// The best unvisited relevant cell by relevancy / distance, on a 2-cell stride (peaks
-    /// are objects of several cells).
-    fn best_peak(&self, input: &PlannerInput<'_>) -> Option<([f32; 2], f32)> {
-        let map = input.map;
-        let g = map.geometry();
-        let mut best: Option<([f32; 2], f32)> = None;
-        for iy in (0..g.height).step_by(2) {
-            for ix in (0..g.width).step_by(2) {
-                let r = input.relevancy.at(ix, iy);
-                if r < self.params.peak_threshold || !map.is_known(ix, iy) {
-                    continue;
-                }
-                let p = map.cell_centre(ix, iy);
-                if self
-                    .visited
-                    .iter()
-                    .any(|v| distance(*v, p) < self.params.visited_radius_m)
-                {
-                    continue;
-                }
-                let score = r / (distance(p, input.vehicle_m) + self.params.slack_m);
-                if best.is_none_or(|(_, s)| score > s) {
-                    best = Some((p, score));
-                }
-            }
-        }
-        best
+    fn next_peak(&self, input: &PlannerInput<'_>) -> Option<([f32; 2], f32)> {
+        best_peak(
+            input,
+            &PeakSearch {
+                threshold: self.params.peak_threshold,
+                visited: &self.visited,
+                visited_radius_m: self.params.visited_radius_m,
+                slack_m: self.params.slack_m,
+            },
+        )
     }
 
     fn frontier_score(&self, input: &PlannerInput<'_>, cluster: &FrontierCluster) -> f32 {
@@ -181,7 +165,7 @@ impl Planner for GainPlanner {
             self.visited.push(at);
             self.target = None;
         }
-        if let Some(peak) = self.best_peak(input) {
+        if let Some(peak) = self.next_peak(input) {
             return Ok(match self.target {
                 Some(Target::Peak(at)) if distance(at, peak.0) < p.visited_radius_m => {
                     LocalPlan::Keep

@@ -7,6 +7,7 @@ pub mod atsp;
 pub mod baselines;
 mod gain;
 mod halo;
+mod peaks;
 mod regions;
 mod tour;
 mod view;
@@ -20,7 +21,7 @@ pub use tour::open_tour;
 
 use crate::Error;
 use crate::config::HaloConfig;
-use crate::mapping::{FrontierCluster, RelevancyGrid, SemanticMap};
+use crate::mapping::{FrameView, FrontierCluster, RelevancyGrid, SemanticMap};
 
 /// What a planner sees each time it runs.
 #[derive(Debug, Clone, Copy)]
@@ -62,6 +63,13 @@ pub trait Planner: Send + std::fmt::Debug {
     }
     /// The fast, local step.
     fn plan_local(&mut self, input: &PlannerInput<'_>) -> Result<LocalPlan, Error>;
+    /// Planners with a per-frame map of their own (VLFM's value map) are shown every fused
+    /// frame through [`Planner::observe`].
+    fn wants_views(&self) -> bool {
+        false
+    }
+    /// One fused frame, right after the map took it.
+    fn observe(&mut self, _view: FrameView) {}
     /// The region currently targeted, for display (planners without regions have none).
     fn target(&self) -> Option<&Region> {
         None
@@ -126,6 +134,16 @@ pub fn planner_by_name(config: &HaloConfig) -> Result<Box<dyn Planner>, Error> {
             solver,
         ))),
         "vlfm" => Ok(Box::new(baselines::VlfmPlanner::new(
+            baselines::VlfmParams {
+                detect_threshold: p.vlfm_detect_threshold as f32,
+                waypoint_radius_m: p.vlfm_waypoint_radius_m as f32,
+                hysteresis: p.vlfm_hysteresis as f32,
+                visited_radius_m: p.vlfm_visited_radius_m as f32,
+                min_distance_m,
+                track_radius_m,
+            },
+        ))),
+        "vlfm-simple" => Ok(Box::new(baselines::VlfmSimplePlanner::new(
             p.vlfm_radius_m as f32,
             p.vlfm_hysteresis as f32,
             min_distance_m,

@@ -8,12 +8,16 @@ mod frontier;
 mod fuel;
 mod fuel_simple;
 mod vlfm;
+mod vlfm_simple;
+mod vlfm_value;
 
 pub use coverage::{CoveragePlanner, sweep};
 pub use frontier::{FrontierPlanner, nearest};
 pub use fuel::{FuelParams, FuelPlanner};
 pub use fuel_simple::FuelSimplePlanner;
-pub use vlfm::{VlfmPlanner, frontier_score};
+pub use vlfm::{VlfmParams, VlfmPlanner};
+pub use vlfm_simple::{VlfmSimplePlanner, frontier_score};
+pub use vlfm_value::{ValueMap, image_score};
 
 #[cfg(test)]
 mod tests;

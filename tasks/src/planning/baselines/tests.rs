@@ -141,6 +141,9 @@ pub fn fly(planner: &str, world: ToyWorld, max_steps: usize) -> ToyRun {
             patch_h: PATCH_PX,
         };
         let update = map.fuse(&mut kernels, &frame, &features).unwrap();
+        if planner.wants_views() {
+            planner.observe(map.last_frame_view(&frame.intrinsics, &features));
+        }
         frontiers.update(&map, update.update_box);
         frontiers.clear_near(at);
         relevancy
@@ -316,7 +319,7 @@ fn trajectory_index_of_route(run: &ToyRun, k: usize) -> usize {
 }
 
 #[test]
-fn vlfm_flies_to_the_frontier_beside_relevant_cells_not_the_nearest() {
+fn simplified_vlfm_flies_to_the_frontier_beside_relevant_cells_not_the_nearest() {
     // The goal's edge shows at the east border of the first image; the north and south
     // borders are nearer.
     let world = ToyWorld {
@@ -324,7 +327,7 @@ fn vlfm_flies_to_the_frontier_beside_relevant_cells_not_the_nearest() {
         start_m: [10.0, 45.0],
         goal: Some(([27.0, 41.0], 1.0)),
     };
-    let vlfm = fly("vlfm", world, 1);
+    let vlfm = fly("vlfm-simple", world, 1);
     let target = vlfm.routes[0][0];
     assert!(
         target[0] > 20.0 && (target[1] - 41.0).abs() < 4.0,
