@@ -119,11 +119,10 @@ fn mean_embedding(features: &FeatureMap<'_>) -> Vec<f32> {
             *m += x;
         }
     }
-    let norm = mean.iter().map(|x| x * x).sum::<f32>().sqrt();
-    if !norm.is_finite() || norm == 0.0 {
+    if mean.iter().any(|m| !m.is_finite()) || mean.iter().all(|m| *m == 0.0) {
         return Vec::new();
     }
-    mean.iter_mut().for_each(|m| *m /= norm);
+    crate::perception::l2_normalize(&mut mean);
     mean
 }
 

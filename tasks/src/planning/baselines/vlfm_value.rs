@@ -56,15 +56,13 @@ impl ValueMap {
 
 /// Cosine of the task's text embedding with a frame's image embedding: the image-level score
 /// our encoder gives in place of VLFM's BLIP-2 image-text matching. `None` when either is
-/// missing or their sizes differ.
+/// missing or all zero, or their sizes differ.
 pub fn image_score(task: &[f32], embedding: &[f32]) -> Option<f32> {
-    if task.is_empty() || task.len() != embedding.len() {
+    let zero = |v: &[f32]| v.iter().all(|x| *x == 0.0);
+    if task.is_empty() || task.len() != embedding.len() || zero(task) || zero(embedding) {
         return None;
     }
-    let dot: f32 = task.iter().zip(embedding).map(|(a, b)| a * b).sum();
-    let norms = task.iter().map(|a| a * a).sum::<f32>().sqrt()
-        * embedding.iter().map(|b| b * b).sum::<f32>().sqrt();
-    (norms > 0.0 && dot.is_finite()).then(|| dot / norms)
+    Some(crate::perception::cosine(task, embedding)).filter(|score| score.is_finite())
 }
 
 #[cfg(test)]
