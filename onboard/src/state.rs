@@ -217,7 +217,8 @@ impl<P: Platform> MissionState<P> {
                 "the mission has ended ({reason})"
             )));
         }
-        if let Err(e) = self.text.embed(text) {
+        let form = self.config.perception.relevancy.task_form;
+        if let Err(e) = form.embed(self.text.as_ref(), text) {
             return Ok(TaskQueued::Refused(format!(
                 "the text encoder refused it: {e}"
             )));
@@ -262,11 +263,13 @@ impl<P: Platform> MissionState<P> {
             return Ok(());
         };
         self.termination = self.platform.begin_task(index, &text, now_ns)?;
-        let embedding = self.text.embed(&text)?;
+        let form = self.config.perception.relevancy.task_form;
+        let embedding = form.embed(self.text.as_ref(), &text)?;
         self.core.set_task(embedding)?;
         self.set_route(Vec::new());
         self.task_started_ns = now_ns;
-        tracing::info!(task = %text, "task {} begins", index + 1);
+        let queries = form.queries(&text).join(" | ");
+        tracing::info!(task = %text, %queries, "task {} begins", index + 1);
         Ok(())
     }
 

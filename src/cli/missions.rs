@@ -141,3 +141,58 @@ pub fn missions_file(path: &Path) -> anyhow::Result<Vec<MissionLayer>> {
     anyhow::ensure!(!out.is_empty(), "{}: no [[missions]]", path.display());
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+
+    fn shipped() -> Vec<std::path::PathBuf> {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/missions");
+        let mut paths: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
+        paths.sort();
+        paths
+    }
+
+    #[test]
+    fn every_shipped_missions_file_reads() {
+        let paths = shipped();
+        assert!(paths.len() >= 2, "{paths:?}");
+        for path in paths {
+            let missions = missions_file(&path).unwrap();
+            assert!(!missions.is_empty(), "{}", path.display());
+        }
+    }
+
+    /// A paraphrase measures its builtin's task only if it asks for the same goals, in the
+    /// same order, with different words.
+    #[test]
+    fn each_paraphrase_asks_for_its_builtins_goals_in_other_words() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/missions/paraphrases.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let file: MissionsFile = toml::from_str(&text).unwrap();
+        let mut styles = std::collections::BTreeSet::new();
+        for entry in &file.missions {
+            let spec = mission(entry.builtin.as_deref().unwrap()).unwrap();
+            assert_eq!(entry.tasks.len(), spec.tasks.len(), "{}", entry.name);
+            for (task, builtin) in entry.tasks.iter().zip(spec.tasks) {
+                assert_eq!(task.goals, builtin.goals, "{}", entry.name);
+                assert_ne!(task.text, builtin.text, "{}", entry.name);
+            }
+            styles.insert(entry.name.rsplit('-').next().unwrap().to_owned());
+        }
+        let covered: std::collections::BTreeSet<&str> = file
+            .missions
+            .iter()
+            .filter_map(|m| m.builtin.as_deref())
+            .collect();
+        // The six Table II missions.
+        assert_eq!(covered.len(), 6, "{covered:?}");
+        assert_eq!(styles.len(), 4, "{styles:?}");
+    }
+}

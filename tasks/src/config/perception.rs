@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use super::accelerator::Accelerator;
 use super::check::{Checker, Validate};
 use super::image_encoder::ImageEncoderConfig;
+use crate::perception::TaskForm;
 
 /// The language and vision models, and how their similarities become relevancy.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -138,6 +139,10 @@ impl Validate for TextEncoderConfig {
 pub struct RelevancyConfig {
     pub temperature: f64,
     pub negatives: Vec<String>,
+    /// What is embedded of a task: `verbatim` (the words as given, the default: it scored
+    /// best on the paraphrase set), `canonical` ("Where can I cross the river?" asked as
+    /// "find somewhere to cross the river") or `ensemble` (the mean of the two).
+    pub task_form: TaskForm,
 }
 
 impl Default for RelevancyConfig {
@@ -147,6 +152,7 @@ impl Default for RelevancyConfig {
             negatives: ["object", "things", "stuff", "texture"]
                 .map(str::to_owned)
                 .to_vec(),
+            task_form: TaskForm::Verbatim,
         }
     }
 }

@@ -24,6 +24,7 @@ mod model_file;
 mod resample;
 #[cfg(feature = "tract")]
 mod runtime;
+mod task_query;
 mod text;
 #[cfg(all(feature = "tract", any(test, feature = "fixtures")))]
 mod tiny_encoder;
@@ -46,6 +47,7 @@ pub use minilm::MiniLmEncoder;
 pub use model_file::{
     FETCH_HINT, ModelFile, candidates, check_model_file, data_dir, locate, sha256_file, sha256_hex,
 };
+pub use task_query::{TaskForm, task_query};
 pub use text::{TextEncoder, cosine, l2_normalize};
 #[cfg(feature = "tract")]
 pub use tract_f3dr::TractF3dr;
