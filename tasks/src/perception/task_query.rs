@@ -16,9 +16,9 @@ use crate::Error;
 
 /// Which text of a task is embedded.
 ///
-/// Measured on `config/missions/paraphrases.toml` (HALO and Gain, 3 seeds x 2 starts, 480
-/// task runs): the words as given score a CR 0.020 higher than the ensemble (95 % interval
-/// 0.003 to 0.038), though the ensemble's goal cells are the more relevant (caption-level
+/// Measured on `config/missions/paraphrases.toml` (HALO and Gain, 6 seeds x 2 starts, 960
+/// task runs): the words as given score a CR 0.014 higher than the ensemble (95 % interval
+/// 0.001 to 0.027), though the ensemble's goal cells are the more relevant (caption-level
 /// relevancy 0.725 against 0.704, canonical 0.695). So the default is the words as given; the
 /// other forms stay for encoders trained on templated prompts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
