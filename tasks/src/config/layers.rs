@@ -267,6 +267,19 @@ mod tests {
     }
 
     #[test]
+    fn an_unknown_task_form_names_the_key_and_the_forms() {
+        let found = problems(&[(
+            "a.toml",
+            "[perception.relevancy]\ntask_form = \"shouted\"\n",
+        )]);
+        assert_eq!(found.len(), 1, "{found:?}");
+        let text = found[0].to_string();
+        assert!(text.starts_with("a.toml: perception.relevancy"), "{text}");
+        assert!(text.contains("unknown variant `shouted`"), "{text}");
+        assert!(text.contains("verbatim"), "{text}");
+    }
+
+    #[test]
     fn a_wrong_type_names_the_key() {
         let found = problems(&[("a.toml", "[vehicle]\naltitude_m = \"high\"\n")]);
         assert_eq!(found[0].key, "vehicle.altitude_m", "{found:?}");

@@ -465,4 +465,31 @@ mod tests {
             .unwrap_or_default();
         assert_eq!(own, OneHot.embed("find x").unwrap_or_default());
     }
+
+    /// An encoder that gives one text fewer values than its dimension.
+    struct Short;
+
+    impl TextEncoder for Short {
+        fn dim(&self) -> usize {
+            8
+        }
+        fn model_id(&self) -> &str {
+            "short"
+        }
+        fn embed(&self, text: &str) -> Result<Vec<f32>, Error> {
+            Ok(vec![1.0; if text.starts_with("find") { 7 } else { 8 }])
+        }
+    }
+
+    #[test]
+    fn an_embedding_of_the_wrong_size_is_an_error_naming_the_model() {
+        match TaskForm::Ensemble.embed(&Short, "Where is X?") {
+            Err(Error::Inference { model, reason }) => {
+                assert_eq!(model, "short");
+                assert!(reason.contains("7 values"), "{reason}");
+                assert!(reason.contains("dimension is 8"), "{reason}");
+            }
+            other => panic!("expected an inference error, got {other:?}"),
+        }
+    }
 }
