@@ -17,12 +17,20 @@ deps() {
     sudo_cmd=()
     [[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
     missing=()
-    need() { dpkg -s "$1" >/dev/null 2>&1 || missing+=("$1"); }
+    # Installed, not merely known (`dpkg -s` also succeeds for a package removed but for its
+    # configuration files).
+    need() { dpkg-query -W -f='${db:Status-Abbrev}' "$1" 2>/dev/null | grep -q '^ii' || missing+=("$1"); }
     need gcc-aarch64-linux-gnu
     need qemu-user
     need libc6:arm64
     need mesa-vulkan-drivers:arm64
     need libvulkan1:arm64
+    # `halo fly --camera` on the Orin (feature `gstreamer`): the arm64 GStreamer, beside the
+    # native one. These packages are Multi-Arch: same, so apt installs both architectures.
+    need libgstreamer1.0-dev:arm64
+    need liborc-0.4-dev:arm64
+    need libgstreamer-plugins-base1.0-0:arm64
+    need gstreamer1.0-plugins-base:arm64
     if ((${#missing[@]})); then
         echo "cross-test: installing ${missing[*]}"
         dpkg --print-foreign-architectures | grep -qx arm64 || "${sudo_cmd[@]}" dpkg --add-architecture arm64
@@ -30,6 +38,36 @@ deps() {
         DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq "${missing[@]}" >/dev/null
     fi
     rustup target list --installed | grep -qx "$target" || rustup target add "$target"
+    gst_dev_unpack
+}
+
+# Debian 12's libgstreamer-plugins-base1.0-dev (gstreamer-app-1.0.pc, gstreamer-video-1.0.pc)
+# is not Multi-Arch: same: installing its arm64 package removes the native one, and with it
+# the native build's live camera. Its arm64 .deb is unpacked into a folder of the target's
+# own instead, its .pc files pointed at the arm64 libraries apt installed above.
+gst_dev="${CARGO_TARGET_DIR:-$repo_root/target}/$target/gst-plugins-base-dev"
+gst_dev_unpack() {
+    [[ -f "$gst_dev/pkgconfig/gstreamer-app-1.0.pc" ]] && return
+    local scratch
+    scratch="$(mktemp -d)"
+    # `apt-get download` fetches the version of the arm64 runtime packages above; as root it
+    # keeps the download itself (the sandbox user cannot write to a private scratch folder).
+    (cd "$scratch" && apt-get download -qq -o APT::Sandbox::User=root libgstreamer-plugins-base1.0-dev:arm64) || {
+        echo "cross-test: could not download libgstreamer-plugins-base1.0-dev:arm64" >&2
+        return 1
+    }
+    dpkg-deb -x "$scratch"/libgstreamer-plugins-base1.0-dev_*_arm64.deb "$scratch/root"
+    rm -rf "$gst_dev"
+    mkdir -p "$gst_dev/pkgconfig" "$gst_dev/lib"
+    local multiarch=/usr/lib/aarch64-linux-gnu pc lib
+    for pc in "$scratch/root$multiarch"/pkgconfig/*.pc; do
+        sed "s|^libdir=.*|libdir=$gst_dev/lib|" "$pc" >"$gst_dev/pkgconfig/$(basename "$pc")"
+    done
+    # The development links (libgstapp-1.0.so ...) name the runtime libraries apt installed.
+    for lib in "$scratch/root$multiarch"/*.so; do
+        ln -s "$multiarch/$(readlink "$lib")" "$gst_dev/lib/$(basename "$lib")"
+    done
+    rm -rf "$scratch"
 }
 
 # Linker and runner for the target. `-L /`: the arm64 packages live in Debian's multiarch
@@ -43,6 +81,16 @@ gcc_ld="$(rustc --print sysroot)/lib/rustlib/x86_64-unknown-linux-gnu/bin/gcc-ld
 export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUSTFLAGS="-C link-arg=-fuse-ld=lld -C link-arg=-B$gcc_ld"
 export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUNNER="qemu-aarch64 -L /"
 export CC_aarch64_unknown_linux_gnu=aarch64-linux-gnu-gcc
+# The gstreamer crates find the arm64 GStreamer through pkg-config: the unpacked folder above,
+# then Debian's multiarch folders, never the host's .pc files.
+export PKG_CONFIG_ALLOW_CROSS=1
+export PKG_CONFIG_LIBDIR_aarch64_unknown_linux_gnu="$gst_dev/pkgconfig:/usr/lib/aarch64-linux-gnu/pkgconfig:/usr/share/pkgconfig"
+# GStreamer scans its plugins in a helper process; an arm64 helper cannot be started from
+# inside qemu-user, so it scans in-process.
+export GST_REGISTRY_FORK=no
+# The Orin's features: the networks on CUDA (tract-cuda builds, and falls back without a
+# driver) and the live camera.
+features=cuda,gstreamer
 # tests/cli.rs spawns the halo binary itself; cargo's runner only wraps test executables.
 export HALO_TEST_RUNNER="qemu-aarch64 -L /"
 # The geofence property test runs 10^6 planner outputs natively; 10^5 under emulation.
@@ -92,6 +140,11 @@ skip=(
     # `halo models fetch` from the package index, then a 20 s mission through the CLI from
     # another folder: the same Rust on both targets, and the mission minutes long emulated.
     --skip after_fetch_halo_sim_runs_from_any_folder
+    # `halo fly --camera` against the pymavlink vehicle for 23 s on the real clock: emulated,
+    # the pipeline cannot keep the camera's pace (the same reason as the replay above). That
+    # the live camera builds and links for the Orin is checked by the build; a pipeline that
+    # does not parse is still refused under qemu (its test runs).
+    --skip fly_with_a_live_camera_then_lose_it
 )
 
 # Integration-test binaries every one of whose tests is skipped above are not built at all
@@ -111,9 +164,10 @@ print(" ".join(["--lib", "--bins"] + [f"--test={n}" for n in names]))
 
 # The `cross` profile (Cargo.toml): dependencies at a lighter opt-level, for build time.
 build() {
-    # With `cuda`: tract-cuda must build for the Orin, and (no driver under qemu) fall back.
+    # With `cuda`: tract-cuda must build for the Orin, and (no driver under qemu) fall back;
+    # with `gstreamer`: the live camera builds and links against the arm64 GStreamer.
     # shellcheck disable=SC2046
-    cargo test --workspace --locked --features cuda --target "$target" --profile cross --no-run $(targets)
+    cargo test --workspace --locked --features "$features" --target "$target" --profile cross --no-run $(targets)
 }
 
 # Two test binaries at a time (scripts/ci/run_test_binaries.py): one emulated binary leaves a
@@ -121,7 +175,7 @@ build() {
 run_tests() {
     local times="${CARGO_TARGET_DIR:-target}/$target/cross-test-times.json"
     # shellcheck disable=SC2046
-    cargo test --workspace --locked --features cuda --target "$target" --profile cross --no-run \
+    cargo test --workspace --locked --features "$features" --target "$target" --profile cross --no-run \
         --message-format=json $(targets) |
         python3 scripts/ci/run_test_binaries.py --jobs 2 --runner "$HALO_TEST_RUNNER" \
             --times "$times" -- "${skip[@]}"
@@ -139,7 +193,7 @@ case "$mode" in
         run_tests
         echo "cross-test: build $(($(date +%s) - start)) s in all, tests under qemu $(($(date +%s) - built)) s"
         if [[ "$mode" == "--build" ]]; then
-            cargo build --release --locked --features cuda --target "$target"
+            cargo build --release --locked --features "$features" --target "$target"
             ls -l "${CARGO_TARGET_DIR:-target}/$target/release/halo"
         fi
         ;;

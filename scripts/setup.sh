@@ -6,10 +6,13 @@ set -euo pipefail
 repo_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 missing=()
-# With the arm64 packages of scripts/cross-test.sh beside them, a bare name is ambiguous to
-# dpkg: ask for this machine's architecture.
+# Installed for this machine's architecture (or for all): scripts/cross-test.sh installs
+# arm64 packages of the same names beside these, which must not count.
 arch="$(dpkg --print-architecture)"
-need() { dpkg -s "$1:$arch" >/dev/null 2>&1 || dpkg -s "$1" >/dev/null 2>&1 || missing+=("$1"); }
+need() {
+    dpkg-query -W -f='${db:Status-Abbrev}${Architecture}\n' "$1" 2>/dev/null |
+        grep -qE "^ii +($arch|all)$" || missing+=("$1")
+}
 # lavapipe: a CPU Vulkan driver, so the WGSL kernels really run without a GPU.
 need mesa-vulkan-drivers
 need libvulkan1
