@@ -85,14 +85,20 @@ def halo_config(folder, encoder=None, f3dr=None):
     return config
 
 
+def export_or_reuse(model, path, export_fn, w, h, reuse):
+    """Exports the model to path; with --reuse an earlier export stays and the model is only
+    prepared for the input size, as the export would have prepared it."""
+    if reuse and os.path.exists(path):
+        model.prepare(h, w)
+    else:
+        export_fn(model, path, w, h)
+
+
 def verify_encoder(args, work, report):
     w, h = 640, 480
     model = export.random_encoder(args.encoder_size, args.seed)
     path = os.path.join(work, "encoder.onnx")
-    if args.reuse and os.path.exists(path):
-        model.prepare(h, w)
-    else:
-        export.export_encoder(model, path, w, h)
+    export_or_reuse(model, path, export.export_encoder, w, h, args.reuse)
     if args.export_only:
         return
     report["encoder"] = {"size": args.encoder_size, "params": sum(p.numel() for p in model.parameters())}
@@ -125,10 +131,7 @@ def verify_f3dr(args, work, report):
     w, h = 518, 392
     model = export.random_f3dr(args.f3dr_size, args.seed)
     path = os.path.join(work, f"f3dr-{args.f3dr_size}.onnx")
-    if args.reuse and os.path.exists(path):
-        model.prepare(h, w)
-    else:
-        export.export_f3dr(model, path, w, h)
+    export_or_reuse(model, path, export.export_f3dr, w, h, args.reuse)
     if args.export_only:
         return
     report["f3dr"] = {
