@@ -8,6 +8,7 @@
 mod plots;
 mod record;
 mod schedule;
+mod starts;
 mod stats;
 mod store;
 mod table;
@@ -15,6 +16,7 @@ mod table;
 pub use plots::{write_cr_bars, write_trajectories};
 pub use record::{RunRecord, TaskRecord};
 pub use schedule::{Event, Shard, execute};
+pub use starts::{START_CLEARANCE_M, START_SEPARATION_M, clear_starts};
 pub use stats::{MeanCi, Paired, mean_ci95, paired};
 pub use store::{RunStore, write_runs_jsonl};
 pub use table::{Cell, Summary, write_table_csv, write_table_md};
@@ -23,7 +25,7 @@ use crate::config::SimSetup;
 
 use crate::SimError;
 use crate::missions::start_points_sized;
-use crate::world::WorldKind;
+use crate::world::{World, WorldKind};
 
 /// A mission of the experiment: its name and its config (world and tasks set, seed, start
 /// and planner overwritten per run).
@@ -61,7 +63,9 @@ impl RunSpec {
     }
 }
 
-/// Every run: missions x starts x seeds x planners, in that nesting (a stable order).
+/// Every run: missions x starts x seeds x planners, in that nesting (a stable order). Each
+/// world's fixed start points are moved clear of the mission's first goals per seed
+/// ([`clear_starts`]), so planning generates each mission's world once per seed.
 pub fn plan_runs(
     missions: &[ExperimentMission],
     seeds: u64,
@@ -81,9 +85,19 @@ pub fn plan_runs(
     let mut runs = Vec::new();
     for (mission_index, m) in missions.iter().enumerate() {
         let kind: WorldKind = m.config.sim.world.parse()?;
-        let points = start_points_sized(kind, m.config.sim.size_m(kind));
-        for (start, start_xy_m) in points.iter().enumerate().take(starts) {
-            for seed in 0..seeds {
+        let fixed = start_points_sized(kind, m.config.sim.size_m(kind));
+        let mission = &m.config.halo.mission;
+        let goals = mission.tasks.first().map_or(&[][..], |t| &t.goals[..]);
+        let mut points = Vec::new();
+        for seed in 0..seeds {
+            let world = World::generate_sized(kind, seed, m.config.sim.size_m(kind))?;
+            let clear = clear_starts(&world, fixed, goals, mission.goal_radius_m)
+                .map_err(|e| SimError::Config(format!("mission {}: {e}", m.name)))?;
+            points.push(clear);
+        }
+        for start in 0..starts {
+            for (seed, clear) in (0..seeds).zip(&points) {
+                let start_xy_m = clear[start];
                 for planner in planners {
                     runs.push(RunSpec {
                         key: format!("{}-p{start}-s{seed}-{planner}", m.name),
@@ -92,7 +106,7 @@ pub fn plan_runs(
                         world: m.config.sim.world.clone(),
                         seed,
                         start,
-                        start_xy_m: *start_xy_m,
+                        start_xy_m,
                         planner: planner.clone(),
                         world_size_m: m.config.sim.world_size_m,
                     });

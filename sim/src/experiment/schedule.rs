@@ -71,7 +71,11 @@ pub fn execute(
     let slots: Vec<Mutex<Option<RunRecord>>> = runs.iter().map(|_| Mutex::new(None)).collect();
     let mut todo = Vec::new();
     for (k, spec) in runs.iter().enumerate() {
-        match store.get(&spec.key).filter(|_| !force) {
+        // A record from another protocol (its start moved since) is run again, not resumed.
+        let stored = store
+            .get(&spec.key)
+            .filter(|r| r.start_xy_m == spec.start_xy_m);
+        match stored.filter(|_| !force) {
             Some(record) => {
                 on_event(Event::Resumed(&record));
                 *lock(&slots[k]) = Some(record);
@@ -147,6 +151,7 @@ mod tests {
         }
         let mut r = super::super::store::tests_support::record(&spec.key);
         r.seed = spec.seed;
+        r.start_xy_m = spec.start_xy_m;
         r.mean_cr = spec.seed as f64 / 10.0 + spec.start as f64;
         Ok(r)
     }
@@ -191,8 +196,13 @@ mod tests {
         let (again, _) = execute(&all, &one, 2, false, &counted, &quiet);
         assert_eq!(again, serial);
         assert_eq!(calls.load(Ordering::Relaxed), 2 * all.len() + 2);
+        // A record whose start has moved since (another protocol) is run again.
+        let mut moved = all.clone();
+        moved[0].start_xy_m[0] += 5.0;
+        execute(&moved, &one, 2, false, &counted, &quiet);
+        assert_eq!(calls.load(Ordering::Relaxed), 2 * all.len() + 5);
         execute(&all, &one, 2, true, &counted, &quiet);
-        assert_eq!(calls.load(Ordering::Relaxed), 3 * all.len() + 2);
+        assert_eq!(calls.load(Ordering::Relaxed), 3 * all.len() + 5);
         std::fs::remove_dir_all(&base).unwrap();
     }
 }
