@@ -16,7 +16,6 @@ mod table;
 pub use plots::{write_cr_bars, write_trajectories};
 pub use record::{RunRecord, TaskRecord};
 pub use schedule::{Event, Shard, execute};
-pub use starts::{START_CLEARANCE_M, START_SEPARATION_M, clear_starts};
 pub use stats::{MeanCi, Paired, mean_ci95, paired};
 pub use store::{RunStore, write_runs_jsonl};
 pub use table::{Cell, Summary, write_table_csv, write_table_md};
@@ -26,6 +25,7 @@ use crate::config::SimSetup;
 use crate::SimError;
 use crate::missions::start_points_sized;
 use crate::world::{World, WorldKind};
+use starts::clear_starts;
 
 /// A mission of the experiment: its name and its config (world and tasks set, seed, start
 /// and planner overwritten per run).
@@ -65,7 +65,7 @@ impl RunSpec {
 
 /// Every run: missions x starts x seeds x planners, in that nesting (a stable order). Each
 /// world's fixed start points are moved clear of the mission's first goals per seed
-/// ([`clear_starts`]), so planning generates each mission's world once per seed.
+/// (`starts.rs`), so planning generates each mission's world once per seed.
 pub fn plan_runs(
     missions: &[ExperimentMission],
     seeds: u64,

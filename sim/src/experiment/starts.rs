@@ -17,9 +17,9 @@ use crate::SimError;
 use crate::world::World;
 
 /// Flight from a start to the first task's nearest goal, beyond the goal radius, metres.
-pub const START_CLEARANCE_M: f32 = 100.0;
+pub(super) const START_CLEARANCE_M: f32 = 100.0;
 /// The two starts see different ground (the camera's footprint is about 62 m x 46 m).
-pub const START_SEPARATION_M: f32 = 80.0;
+pub(super) const START_SEPARATION_M: f32 = 80.0;
 /// Candidates lie on this grid, this far inside the world's edge.
 const GRID_M: f32 = 5.0;
 const MARGIN_M: f32 = 20.0;
@@ -27,42 +27,38 @@ const MARGIN_M: f32 = 20.0;
 /// The two start points for `world`, from its fixed points `fixed`, clear of `goals` (class
 /// names; none leaves the fixed points as they are). `goal_radius_m` is the radius inside
 /// which a task completes, so the optimal path is the distance minus it.
-pub fn clear_starts(
+pub(super) fn clear_starts(
     world: &World,
     fixed: [[f64; 2]; 2],
     goals: &[String],
     goal_radius_m: f64,
 ) -> Result<[[f64; 2]; 2], SimError> {
-    let goals_m: Vec<Vec2> = goals
-        .iter()
-        .flat_map(|g| world.instances_of(g).map(|i| i.centroid))
-        .collect();
+    let goals_m = goal_centroids(world, goals);
     if goals_m.is_empty() {
         return Ok(fixed);
     }
     let needed_m = START_CLEARANCE_M + goal_radius_m as f32;
-    let nearest_goal_m = |p: Vec2| {
-        goals_m
-            .iter()
-            .map(|g| g.distance(p))
-            .fold(f32::INFINITY, f32::min)
-    };
-    let candidates = grid(world);
+    // Each candidate's distance to its nearest goal, once for both starts.
+    let candidates: Vec<(Vec2, f32)> = grid(world)
+        .into_iter()
+        .map(|p| (p, nearest_goal_m(&goals_m, p)))
+        .collect();
     let mut chosen: Vec<Vec2> = Vec::with_capacity(2);
     for base in fixed {
         let base = Vec2::new(base[0] as f32, base[1] as f32);
-        let apart = |p: &Vec2| chosen.iter().all(|c| c.distance(*p) >= START_SEPARATION_M);
-        let options = || std::iter::once(base).chain(candidates.iter().copied());
+        let apart =
+            |(p, _): &(Vec2, f32)| chosen.iter().all(|c| c.distance(*p) >= START_SEPARATION_M);
+        let options = || {
+            std::iter::once((base, nearest_goal_m(&goals_m, base)))
+                .chain(candidates.iter().copied())
+                .filter(apart)
+        };
         // `min_by` and `max_by` keep the first and the last of equals: the grid's order
         // breaks ties, so the choice is the same on every machine.
-        let pick = options()
-            .filter(|p| apart(p) && nearest_goal_m(*p) >= needed_m)
-            .min_by(|a, b| a.distance(base).total_cmp(&b.distance(base)))
-            .or_else(|| {
-                options()
-                    .filter(apart)
-                    .max_by(|a, b| nearest_goal_m(*a).total_cmp(&nearest_goal_m(*b)))
-            })
+        let (pick, _) = options()
+            .filter(|(_, clear_m)| *clear_m >= needed_m)
+            .min_by(|a, b| a.0.distance(base).total_cmp(&b.0.distance(base)))
+            .or_else(|| options().max_by(|a, b| a.1.total_cmp(&b.1)))
             .ok_or_else(|| {
                 SimError::Config(format!(
                     "{} seed {}: no start point {START_SEPARATION_M} m from the other",
@@ -73,6 +69,20 @@ pub fn clear_starts(
         chosen.push(pick);
     }
     Ok([0, 1].map(|k| [f64::from(chosen[k].x), f64::from(chosen[k].y)]))
+}
+
+fn goal_centroids(world: &World, goals: &[String]) -> Vec<Vec2> {
+    goals
+        .iter()
+        .flat_map(|g| world.instances_of(g).map(|i| i.centroid))
+        .collect()
+}
+
+fn nearest_goal_m(goals_m: &[Vec2], p: Vec2) -> f32 {
+    goals_m
+        .iter()
+        .map(|g| g.distance(p))
+        .fold(f32::INFINITY, f32::min)
 }
 
 fn grid(world: &World) -> Vec<Vec2> {
@@ -98,11 +108,8 @@ mod tests {
         (m.world, goals)
     }
 
-    fn nearest_goal_m(world: &World, goals: &[String], p: Vec2) -> f32 {
-        goals
-            .iter()
-            .flat_map(|g| world.instances_of(g).map(|i| i.centroid.distance(p)))
-            .fold(f32::INFINITY, f32::min)
+    fn nearest_of(world: &World, goals: &[String], p: Vec2) -> f32 {
+        nearest_goal_m(&goal_centroids(world, goals), p)
     }
 
     #[test]
@@ -115,7 +122,7 @@ mod tests {
                 let [a, b] = starts.map(|p| Vec2::new(p[0] as f32, p[1] as f32));
                 assert!(a.distance(b) >= START_SEPARATION_M, "{name} seed {seed}");
                 assert!(world.bounds().contains(a) && world.bounds().contains(b));
-                let flight = |p| nearest_goal_m(&world, &goals, p) - 30.0;
+                let flight = |p| nearest_of(&world, &goals, p) - 30.0;
                 assert!(flight(a) >= START_CLEARANCE_M, "{name} seed {seed}");
                 if flight(b) < START_CLEARANCE_M {
                     let best = grid(&world)
@@ -145,7 +152,7 @@ mod tests {
         let moved = clear_starts(&world, [starts[0], beside], &goals, 30.0).unwrap();
         assert_eq!(moved[0], starts[0], "the clear start stays");
         let at = Vec2::new(moved[1][0] as f32, moved[1][1] as f32);
-        assert!(nearest_goal_m(&world, &goals, at) - 30.0 >= START_CLEARANCE_M);
+        assert!(nearest_of(&world, &goals, at) - 30.0 >= START_CLEARANCE_M);
     }
 
     #[test]
@@ -158,8 +165,8 @@ mod tests {
         let at = Vec2::new(far[0][0] as f32, far[0][1] as f32);
         let farthest = grid(&world)
             .into_iter()
-            .map(|p| nearest_goal_m(&world, &goals, p))
+            .map(|p| nearest_of(&world, &goals, p))
             .fold(f32::MIN, f32::max);
-        assert_eq!(nearest_goal_m(&world, &goals, at), farthest);
+        assert_eq!(nearest_of(&world, &goals, at), farthest);
     }
 }
