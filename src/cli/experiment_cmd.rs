@@ -10,8 +10,9 @@ use anyhow::Context;
 use halo_runtime::Stopwatch;
 use halo_sim::config::SimSetup;
 use halo_sim::experiment::{
-    Event, ExperimentMission, RunRecord, RunSpec, RunStore, Shard, Summary, execute, plan_runs,
-    write_cr_bars, write_runs_jsonl, write_table_csv, write_table_md, write_trajectories,
+    Event, ExperimentMission, RunRecord, RunSpec, RunStore, Seeds, Shard, Summary, execute,
+    plan_runs, write_cr_bars, write_runs_jsonl, write_table_csv, write_table_md,
+    write_trajectories,
 };
 use halo_sim::missions::{TABLE_II, TABLE_II_PLANNERS};
 use halo_sim::run::{RunOptions, run_mission};
@@ -32,9 +33,9 @@ pub enum ExperimentCommand {
 
 #[derive(Debug, clap::Args)]
 pub struct Table2Args {
-    /// Seeds per mission and start point (0..N).
-    #[arg(long, default_value_t = 5)]
-    pub seeds: u64,
+    /// Seeds per mission and start point: N for 0..N, or A..B (held-out seeds).
+    #[arg(long, default_value = "5")]
+    pub seeds: Seeds,
     /// Start points per world (1 or 2).
     #[arg(long, default_value_t = 2)]
     pub starts: usize,

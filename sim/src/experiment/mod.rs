@@ -15,7 +15,7 @@ mod table;
 
 pub use plots::{write_cr_bars, write_trajectories};
 pub use record::{RunRecord, TaskRecord};
-pub use schedule::{Event, Shard, execute};
+pub use schedule::{Event, Seeds, Shard, execute};
 pub use stats::{MeanCi, Paired, mean_ci95, paired};
 pub use store::{RunStore, write_runs_jsonl};
 pub use table::{Cell, Summary, write_table_csv, write_table_md};
@@ -68,7 +68,7 @@ impl RunSpec {
 /// (`starts.rs`), so planning generates each mission's world once per seed.
 pub fn plan_runs(
     missions: &[ExperimentMission],
-    seeds: u64,
+    seeds: Seeds,
     starts: usize,
     planners: &[String],
 ) -> Result<Vec<RunSpec>, SimError> {
@@ -77,7 +77,7 @@ pub fn plan_runs(
             "--starts {starts}: each world has 2 start points, expected 1 or 2"
         )));
     }
-    if seeds == 0 || planners.is_empty() || missions.is_empty() {
+    if seeds.range().is_empty() || planners.is_empty() || missions.is_empty() {
         return Err(SimError::Config(
             "an experiment needs at least one mission, seed and planner".to_owned(),
         ));
@@ -89,14 +89,14 @@ pub fn plan_runs(
         let mission = &m.config.halo.mission;
         let goals = mission.tasks.first().map_or(&[][..], |t| &t.goals[..]);
         let mut points = Vec::new();
-        for seed in 0..seeds {
+        for seed in seeds.range() {
             let world = World::generate_sized(kind, seed, m.config.sim.size_m(kind))?;
             let clear = clear_starts(&world, fixed, goals, mission.goal_radius_m)
                 .map_err(|e| SimError::Config(format!("mission {}: {e}", m.name)))?;
             points.push(clear);
         }
         for start in 0..starts {
-            for (seed, clear) in (0..seeds).zip(&points) {
+            for (seed, clear) in seeds.range().zip(&points) {
                 let start_xy_m = clear[start];
                 for planner in planners {
                     runs.push(RunSpec {
@@ -139,7 +139,7 @@ mod tests {
     #[test]
     fn the_protocol_has_every_combination_once() {
         let planners: Vec<String> = ["halo", "vlfm"].map(String::from).to_vec();
-        let runs = plan_runs(&missions(), 5, 2, &planners).unwrap();
+        let runs = plan_runs(&missions(), seeds("5"), 2, &planners).unwrap();
         assert_eq!(runs.len(), 2 * 2 * 5 * 2);
         let keys: std::collections::BTreeSet<&str> = runs.iter().map(|r| r.key.as_str()).collect();
         assert_eq!(keys.len(), runs.len());
@@ -152,8 +152,30 @@ mod tests {
     #[test]
     fn bad_protocols_are_refused() {
         let planners = vec!["halo".to_owned()];
-        assert!(plan_runs(&missions(), 1, 3, &planners).is_err());
-        assert!(plan_runs(&missions(), 0, 1, &planners).is_err());
-        assert!(plan_runs(&missions(), 1, 1, &[]).is_err());
+        assert!(plan_runs(&missions(), seeds("1"), 3, &planners).is_err());
+        assert!(plan_runs(&missions(), seeds("1"), 1, &[]).is_err());
+    }
+
+    fn seeds(s: &str) -> Seeds {
+        s.parse().unwrap()
+    }
+
+    #[test]
+    fn seeds_are_a_count_or_a_range() {
+        assert_eq!(seeds("3").range(), 0..3);
+        assert_eq!(seeds("10..20").range(), 10..20);
+        for bad in ["0", "5..5", "7..2", "x", "1..", "-1"] {
+            let err = bad.parse::<Seeds>().unwrap_err().to_string();
+            assert!(err.contains("--seeds"), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn held_out_seeds_plan_the_same_runs_as_the_full_range() {
+        let planners = vec!["halo".to_owned()];
+        let all = plan_runs(&missions(), seeds("4"), 2, &planners).unwrap();
+        let late = plan_runs(&missions(), seeds("2..4"), 2, &planners).unwrap();
+        assert_eq!(late.len(), all.len() / 2);
+        assert!(late.iter().all(|r| all.contains(r) && r.seed >= 2));
     }
 }

@@ -37,6 +37,43 @@ impl FromStr for Shard {
     }
 }
 
+/// The seeds of a protocol: `--seeds 10` is 0..10, `--seeds 10..20` ten held-out seeds
+/// (a planner's knobs tuned on some seeds are judged on others).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Seeds {
+    pub first: u64,
+    pub end: u64,
+}
+
+impl FromStr for Seeds {
+    type Err = SimError;
+
+    fn from_str(s: &str) -> Result<Self, SimError> {
+        let bad = || SimError::Config(format!("--seeds {s:?}: expected N or A..B with A < B"));
+        let number = |t: &str| t.trim().parse::<u64>().map_err(|_| bad());
+        let (first, end) = match s.split_once("..") {
+            Some((a, b)) => (number(a)?, number(b)?),
+            None => (0, number(s)?),
+        };
+        if first >= end {
+            return Err(bad());
+        }
+        Ok(Self { first, end })
+    }
+}
+
+impl std::fmt::Display for Seeds {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}..{}", self.first, self.end)
+    }
+}
+
+impl Seeds {
+    pub fn range(&self) -> std::ops::Range<u64> {
+        self.first..self.end
+    }
+}
+
 impl Shard {
     /// The runs of this shard, in plan order; interleaved, so each shard gets a similar mix
     /// of long and short missions.
@@ -141,7 +178,7 @@ mod tests {
             config: SimSetup::default(),
         }];
         let planners: Vec<String> = ["halo", "fuel", "vlfm"].map(String::from).to_vec();
-        plan_runs(&missions, 3, 2, &planners).unwrap()
+        plan_runs(&missions, "3".parse().unwrap(), 2, &planners).unwrap()
     }
 
     /// A stand-in for a mission: deterministic in the spec, like the real one.
