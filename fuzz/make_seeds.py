@@ -32,6 +32,18 @@ def frames(signed):
     return [msg.pack(m) for msg in msgs]
 
 
+def nan_frames():
+    """A float field may carry NaN (an autopilot's "unknown"): it must decode, and the
+    target must not call two decodings of it different (NaN != NaN)."""
+    m = mav.MAVLink(Sink(), srcSystem=1, srcComponent=1)
+    nan = float("nan")
+    msgs = [
+        m.attitude_encode(1000, nan, 0.0, 1.5, nan, 0.0, 0.0),
+        m.heartbeat_encode(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 0, 0, mav.MAV_STATE_ACTIVE),
+    ]
+    return [msg.pack(m) for msg in msgs]
+
+
 def main():
     out = sys.argv[1] if len(sys.argv) > 1 else "fuzz/seeds/inbound"
     os.makedirs(out, exist_ok=True)
@@ -43,6 +55,8 @@ def main():
             name = f"{'signed' if signed else 'unsigned'}-mode{mode}"
             with open(os.path.join(out, name), "wb") as f:
                 f.write(bytes([mode, 7]) + stream)
+    with open(os.path.join(out, "unsigned-mode0-nan"), "wb") as f:
+        f.write(bytes([0, 7]) + b"".join(nan_frames()))
 
 
 if __name__ == "__main__":

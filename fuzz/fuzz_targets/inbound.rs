@@ -76,7 +76,9 @@ fuzz_target!(|data: &[u8]| {
     );
     for ((a_header, a), (b_header, b)) in whole_out.iter().zip(&split_out) {
         assert_eq!(a_header, b_header);
-        assert_eq!(a, b);
+        // Not `a == b`: a payload may decode to a NaN float, and NaN != NaN. The debug
+        // form prints every other float exactly (shortest round trip, -0.0 included).
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "reads changed a message");
     }
     assert_eq!(whole.counts(), split.counts(), "reads changed the counts");
     assert_eq!(whole.pending_len(), split.pending_len());
