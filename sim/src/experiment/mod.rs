@@ -153,6 +153,8 @@ mod tests {
     fn bad_protocols_are_refused() {
         let planners = vec!["halo".to_owned()];
         assert!(plan_runs(&missions(), seeds("1"), 3, &planners).is_err());
+        let no_seeds = Seeds { first: 3, end: 3 };
+        assert!(plan_runs(&missions(), no_seeds, 1, &planners).is_err());
         assert!(plan_runs(&missions(), seeds("1"), 1, &[]).is_err());
     }
 

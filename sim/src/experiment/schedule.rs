@@ -62,12 +62,6 @@ impl FromStr for Seeds {
     }
 }
 
-impl std::fmt::Display for Seeds {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}..{}", self.first, self.end)
-    }
-}
-
 impl Seeds {
     pub fn range(&self) -> std::ops::Range<u64> {
         self.first..self.end
