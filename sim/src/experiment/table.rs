@@ -191,6 +191,7 @@ pub(super) fn display_name(planner: &str) -> String {
         "fuel-simple" => "FUEL (simplified)".to_owned(),
         "vlfm-simple" => "VLFM (simplified)".to_owned(),
         "gain" => "Gain (ours)".to_owned(),
+        "gain-blind" => "Gain, blind (ablation)".to_owned(),
         other => {
             let mut c = other.chars();
             c.next()

@@ -6,8 +6,9 @@ use super::check::{Checker, Validate};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerConfig {
-    /// Planner by name: `halo`, `gain` (halo-rs's own), or a baseline (`coverage`,
-    /// `frontier`, `fuel`, `fuel-simple`, `vlfm`, `vlfm-simple`).
+    /// Planner by name: `halo`, `gain` (halo-rs's own), `gain-blind` (gain with the task
+    /// ignored, an ablation), or a baseline (`coverage`, `frontier`, `fuel`, `fuel-simple`,
+    /// `vlfm`, `vlfm-simple`).
     pub name: String,
     pub region_size_m: f64,
     /// Relevancy below this is zeroed before a region's utility (its mean) is taken.
@@ -95,9 +96,10 @@ impl Default for PlannerConfig {
     }
 }
 
-pub const PLANNERS: [&str; 8] = [
+pub const PLANNERS: [&str; 9] = [
     "halo",
     "gain",
+    "gain-blind",
     "coverage",
     "frontier",
     "fuel",

@@ -14,6 +14,10 @@
 //! not visited, the best relevancy / distance is the target; else the frontier cluster with
 //! the highest gain x (1 + `relevancy_weight` x nearby relevancy) / (distance + `slack_m`).
 //! The current target is kept until it is reached, gone, or beaten by `switch_ratio`.
+//!
+//! `gain-blind` is the same planner with the task taken out (no peaks, no relevancy weight):
+//! the ablation that says how much of Gain's competitive ratio the language earns and how
+//! much its way of exploring does.
 
 use super::peaks::{PeakSearch, best_peak};
 use super::regions::distance;
@@ -43,6 +47,8 @@ pub struct GainParams {
     pub visited_radius_m: f32,
     pub min_distance_m: f32,
     pub track_radius_m: f32,
+    /// `false`: the ablation `gain-blind`, which never reads the relevancy.
+    pub uses_language: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,6 +83,9 @@ impl GainPlanner {
     }
 
     fn next_peak(&self, input: &PlannerInput<'_>) -> Option<([f32; 2], f32)> {
+        if !self.params.uses_language {
+            return None;
+        }
         best_peak(
             input,
             &PeakSearch {
@@ -90,12 +99,16 @@ impl GainPlanner {
 
     fn frontier_score(&self, input: &PlannerInput<'_>, cluster: &FrontierCluster) -> f32 {
         let gain = unknown_within(input.map, cluster.centroid_m, self.params.view_radius_m);
-        let near = mean_relevancy_near(
-            cluster,
-            input.map,
-            input.relevancy,
-            self.params.near_radius_m,
-        );
+        let near = if self.params.uses_language {
+            mean_relevancy_near(
+                cluster,
+                input.map,
+                input.relevancy,
+                self.params.near_radius_m,
+            )
+        } else {
+            0.0
+        };
         gain as f32 * (1.0 + self.params.relevancy_weight * near)
             / (distance(cluster.centroid_m, input.vehicle_m) + self.params.slack_m)
     }
@@ -148,7 +161,11 @@ fn mean_relevancy_near(
 
 impl Planner for GainPlanner {
     fn name(&self) -> &'static str {
-        "gain"
+        if self.params.uses_language {
+            "gain"
+        } else {
+            "gain-blind"
+        }
     }
 
     fn reset(&mut self) {

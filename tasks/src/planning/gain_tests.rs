@@ -59,7 +59,14 @@ fn planner() -> GainPlanner {
         visited_radius_m: 10.0,
         min_distance_m: 2.0,
         track_radius_m: 5.0,
+        uses_language: true,
     })
+}
+
+fn blind_planner() -> GainPlanner {
+    let mut p = planner();
+    p.params.uses_language = false;
+    p
 }
 
 fn input<'a>(
@@ -174,4 +181,40 @@ fn with_nothing_unknown_and_nothing_relevant_it_is_exhausted() {
             .unwrap(),
         LocalPlan::Exhausted(_)
     ));
+}
+
+#[test]
+fn the_blind_ablation_ignores_peaks_and_relevancy_and_explores_alike() {
+    // The map of `relevancy_near_a_frontier_outweighs_a_shorter_flight`, with a peak too:
+    // the planner with language flies to the peak, the blind one to the nearer frontier,
+    // as both do on flat relevancy.
+    let map = map_known(|x, _| (15..50).contains(&x));
+    let frontiers = [cluster(1, 15, 60), cluster(2, 50, 60)];
+    let rel = relevancy(&map, |x, y| match (x, y) {
+        (30, 90) => 0.9,
+        (x, y) if x < 20 && y > 50 => 0.5,
+        _ => 0.05,
+    });
+    let vehicle = [35.0, 62.5];
+    let seeing = first_waypoint(
+        planner()
+            .plan_local(&input(&map, &rel, &frontiers, vehicle, false))
+            .unwrap(),
+    );
+    assert!((seeing[1] - 90.5).abs() <= 1.0, "{seeing:?}");
+    let mut blind = blind_planner();
+    assert_eq!(blind.name(), "gain-blind");
+    let at = first_waypoint(
+        blind
+            .plan_local(&input(&map, &rel, &frontiers, vehicle, false))
+            .unwrap(),
+    );
+    assert_eq!(at, [50.5, 62.5]);
+    let flat = relevancy(&map, |_, _| 0.05);
+    let at_flat = first_waypoint(
+        blind_planner()
+            .plan_local(&input(&map, &flat, &frontiers, vehicle, false))
+            .unwrap(),
+    );
+    assert_eq!(at_flat, at);
 }

@@ -94,7 +94,7 @@ pub fn planner_by_name(config: &HaloConfig) -> Result<Box<dyn Planner>, Error> {
     let view_radius_m = (width_m.min(height_m) / 2.0) as f32;
     match p.name.as_str() {
         "halo" => Ok(Box::new(HaloPlanner::new(p))),
-        "gain" => Ok(Box::new(GainPlanner::new(GainParams {
+        name @ ("gain" | "gain-blind") => Ok(Box::new(GainPlanner::new(GainParams {
             view_radius_m,
             peak_threshold: p.gain_peak_threshold as f32,
             relevancy_weight: p.gain_relevancy_weight as f32,
@@ -104,6 +104,7 @@ pub fn planner_by_name(config: &HaloConfig) -> Result<Box<dyn Planner>, Error> {
             visited_radius_m: p.gain_visited_radius_m as f32,
             min_distance_m,
             track_radius_m,
+            uses_language: name == "gain",
         }))),
         "coverage" => {
             let (width_m, _) = config.camera.footprint_m(config.vehicle.altitude_m);
