@@ -136,4 +136,28 @@ mod tests {
         assert!(e.contains("b.json"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    #[test]
+    fn floats_read_back_bit_for_bit() {
+        // Read with serde_json's default float parser, these come back one bit off
+        // (0.09179385537283295 as ...297), so a merged table differed from its runs.
+        let dir = std::env::temp_dir().join(format!("halo-store-bits-{}", std::process::id()));
+        let store = RunStore::open(&dir).unwrap();
+        for (i, cr) in [
+            0.09179385537283295,
+            0.11401785716635243,
+            0.12207918345438737,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let key = format!("r{i}");
+            let mut r = record(&key);
+            r.mean_cr = cr;
+            store.put(&r).unwrap();
+            let back = store.get(&key).unwrap();
+            assert_eq!(back.mean_cr.to_bits(), cr.to_bits(), "{cr}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
