@@ -63,6 +63,8 @@ def main():
             base_cr[(r["mission"], r["planner"], i)].append(t["cr"])
             text[(r["mission"], i)] = t["text"]
 
+    # Columns in one order whatever order the runs finished in.
+    styles.sort()
     head = ["task", "planner", "runs", "builtin"] + styles + ["paraphrased", "ratio"]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))

@@ -170,19 +170,32 @@ mod tests {
     }
 
     /// A paraphrase measures its builtin's task only if it asks for the same goals, in the
-    /// same order, with different words.
+    /// same order, with different words: in the tuning set and in the held-out one.
     #[test]
     fn each_paraphrase_asks_for_its_builtins_goals_in_other_words() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/missions/paraphrases.toml");
-        let text = std::fs::read_to_string(&path).unwrap();
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/missions");
+        let tuning = check_paraphrases(&dir.join("paraphrases.toml"));
+        let held_out = check_paraphrases(&dir.join("paraphrases_heldout.toml"));
+        assert!(
+            tuning.is_disjoint(&held_out),
+            "{:?}",
+            tuning.intersection(&held_out)
+        );
+    }
+
+    /// The file's task texts.
+    fn check_paraphrases(path: &Path) -> std::collections::BTreeSet<String> {
+        let text = std::fs::read_to_string(path).unwrap();
         let file: MissionsFile = toml::from_str(&text).unwrap();
         let mut styles = std::collections::BTreeSet::new();
+        let mut texts = std::collections::BTreeSet::new();
         for entry in &file.missions {
             let spec = mission(entry.builtin.as_deref().unwrap()).unwrap();
             assert_eq!(entry.tasks.len(), spec.tasks.len(), "{}", entry.name);
             for (task, builtin) in entry.tasks.iter().zip(spec.tasks) {
                 assert_eq!(task.goals, builtin.goals, "{}", entry.name);
                 assert_ne!(task.text, builtin.text, "{}", entry.name);
+                texts.insert(task.text.clone());
             }
             styles.insert(entry.name.rsplit('-').next().unwrap().to_owned());
         }
@@ -194,5 +207,6 @@ mod tests {
         // The six Table II missions.
         assert_eq!(covered.len(), 6, "{covered:?}");
         assert_eq!(styles.len(), 4, "{styles:?}");
+        texts
     }
 }

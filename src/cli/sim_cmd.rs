@@ -56,7 +56,8 @@ pub struct RunArgs {
     /// Goal classes of the matching --task (comma-separated for several).
     #[arg(long)]
     pub goal: Vec<String>,
-    /// Planner by name: halo, gain (halo-rs's own), coverage, frontier, fuel or vlfm.
+    /// Planner by name: halo, gain (halo-rs's own), gain-blind (gain ignoring the task, an
+    /// ablation), coverage, frontier, fuel, fuel-simple, vlfm or vlfm-simple.
     #[arg(long)]
     pub planner: Option<String>,
     /// Map kernels: auto, gpu or cpu.

@@ -49,6 +49,13 @@ pub struct PlannerConfig {
     pub fuel_replan_m: f64,
     /// Gain planner: a mapped cell at least this relevant is flown to before any frontier.
     pub gain_peak_threshold: f64,
+    /// Gain planner: below `gain_peak_threshold`, a cell at least this relevant is a peak
+    /// when it stands out from the mapped ground by `gain_peak_margin` (equal to the
+    /// threshold: only the threshold counts).
+    pub gain_peak_floor: f64,
+    /// Gain planner: how far above the known cells' 90th percentile of relevancy, in
+    /// log-odds, a cell stands out (the contrast a paraphrased task keeps).
+    pub gain_peak_margin: f64,
     /// Gain planner: how much the relevancy near a frontier multiplies its view gain.
     pub gain_relevancy_weight: f64,
     /// Gain planner: known cells this close to a frontier make its nearby relevancy.
@@ -87,6 +94,8 @@ impl Default for PlannerConfig {
             fuel_refine_clusters: 3,
             fuel_replan_m: 10.0,
             gain_peak_threshold: 0.6,
+            gain_peak_floor: 0.6,
+            gain_peak_margin: 3.0,
             gain_relevancy_weight: 4.0,
             gain_near_radius_m: 10.0,
             gain_slack_m: 10.0,
@@ -208,6 +217,14 @@ impl Validate for PlannerConfig {
             1.0,
             "a relevancy",
         );
+        check.within(
+            "gain_peak_floor",
+            self.gain_peak_floor,
+            0.0,
+            1.0,
+            "a relevancy",
+        );
+        check.non_negative("gain_peak_margin", self.gain_peak_margin, "log-odds");
         check.non_negative(
             "gain_relevancy_weight",
             self.gain_relevancy_weight,

@@ -10,16 +10,22 @@
 //! flown to at once, and the relevancy near a frontier multiplies its worth, so a signal,
 //! where there is one, steers the search.
 //!
-//! Each plan: among the known cells whose relevancy reaches `peak_threshold` and that were
-//! not visited, the best relevancy / distance is the target; else the frontier cluster with
+//! Each plan: among the known cells relevant enough to be a peak and not visited, the best
+//! relevancy / distance is the target; else the frontier cluster with
 //! the highest gain x (1 + `relevancy_weight` x nearby relevancy) / (distance + `slack_m`).
 //! The current target is kept until it is reached, gone, or beaten by `switch_ratio`.
+//!
+//! A peak is a cell at `peak_threshold`, or one that stands out from the mapped ground: at
+//! least `peak_floor`, and `peak_margin` above the known cells' 90th percentile in log-odds.
+//! The second rule is for the user's words: a paraphrase moves every cosine with the task
+//! together, so a goal asked as "the soccer arena" peaks at 0.5 instead of 0.93 while the
+//! ground around it falls as far, and only its contrast with that ground stays.
 //!
 //! `gain-blind` is the same planner with the task taken out (no peaks, no relevancy weight):
 //! the ablation that says how much of Gain's competitive ratio the language earns and how
 //! much its way of exploring does.
 
-use super::peaks::{PeakSearch, best_peak};
+use super::peaks::{PeakSearch, best_peak, known_relevancy_quantile, logit, sigmoid};
 use super::regions::distance;
 use super::tour::{candidate_clusters, same_cluster};
 use super::view::unknown_within;
@@ -35,6 +41,11 @@ pub struct GainParams {
     pub view_radius_m: f32,
     /// A mapped cell at least this relevant is flown to before any frontier.
     pub peak_threshold: f32,
+    /// Below `peak_threshold`, a cell this relevant is a peak when it stands out from the
+    /// mapped ground by `peak_margin` (at `peak_threshold` the rule is off).
+    pub peak_floor: f32,
+    /// Log-odds above the known cells' [`BACKGROUND_QUANTILE`] that make a cell stand out.
+    pub peak_margin: f32,
     /// How much nearby relevancy multiplies a frontier's gain.
     pub relevancy_weight: f32,
     /// Known cells this close to a frontier's cells make its nearby relevancy (their mean).
@@ -50,6 +61,12 @@ pub struct GainParams {
     /// `false`: the ablation `gain-blind`, which never reads the relevancy.
     pub uses_language: bool,
 }
+
+/// The mapped ground a peak must stand out from: most known cells are ground, trees, roofs
+/// and roads whatever the task, and a goal large enough to fill the top tenth of the known
+/// cells (a stadium seen from above) is already above the absolute threshold's reach of
+/// mistakes.
+pub const BACKGROUND_QUANTILE: f32 = 0.9;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Target {
@@ -71,6 +88,8 @@ pub struct GainPlanner {
     target: Option<Target>,
     /// Peaks flown to during this task.
     visited: Vec<[f32; 2]>,
+    /// The known cells' relevancies, reused by every plan.
+    scratch: Vec<f32>,
 }
 
 impl GainPlanner {
@@ -79,22 +98,43 @@ impl GainPlanner {
             params,
             target: None,
             visited: Vec::new(),
+            scratch: Vec::new(),
         }
     }
 
-    fn next_peak(&self, input: &PlannerInput<'_>) -> Option<([f32; 2], f32)> {
+    /// Below the absolute threshold, the relevancy that makes a known cell stand out from
+    /// this plan's map (`None`: the rule is off or nothing is known).
+    fn standing_out(&mut self, input: &PlannerInput<'_>) -> Option<f32> {
+        let p = self.params;
+        if p.peak_floor >= p.peak_threshold {
+            return None;
+        }
+        let ground = known_relevancy_quantile(input, BACKGROUND_QUANTILE, &mut self.scratch)?;
+        let threshold = sigmoid(logit(ground) + p.peak_margin).max(p.peak_floor);
+        (threshold < p.peak_threshold).then_some(threshold)
+    }
+
+    /// The peak to fly to: among the cells at the absolute threshold if there are any (a
+    /// nearer place that only stands out must not pull the vehicle off a clear one), else
+    /// among those that stand out.
+    fn next_peak(&mut self, input: &PlannerInput<'_>) -> Option<([f32; 2], f32)> {
         if !self.params.uses_language {
             return None;
         }
-        best_peak(
-            input,
-            &PeakSearch {
-                threshold: self.params.peak_threshold,
-                visited: &self.visited,
-                visited_radius_m: self.params.visited_radius_m,
-                slack_m: self.params.slack_m,
-            },
-        )
+        if let Some(peak) = best_peak(input, &self.peak_search(self.params.peak_threshold)) {
+            return Some(peak);
+        }
+        let threshold = self.standing_out(input)?;
+        best_peak(input, &self.peak_search(threshold))
+    }
+
+    fn peak_search(&self, threshold: f32) -> PeakSearch<'_> {
+        PeakSearch {
+            threshold,
+            visited: &self.visited,
+            visited_radius_m: self.params.visited_radius_m,
+            slack_m: self.params.slack_m,
+        }
     }
 
     fn frontier_score(&self, input: &PlannerInput<'_>, cluster: &FrontierCluster) -> f32 {

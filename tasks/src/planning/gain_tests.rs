@@ -52,6 +52,8 @@ fn planner() -> GainPlanner {
     GainPlanner::new(GainParams {
         view_radius_m: 15.0,
         peak_threshold: 0.6,
+        peak_floor: 0.6,
+        peak_margin: 3.0,
         relevancy_weight: 4.0,
         near_radius_m: 10.0,
         slack_m: 10.0,
@@ -69,6 +71,28 @@ fn blind_planner() -> GainPlanner {
     p
 }
 
+/// Gain with the contrast rule on, as `docs/results/peak_contrast/` measured it.
+fn contrast_planner() -> GainPlanner {
+    let mut p = planner();
+    p.params.peak_floor = 0.3;
+    p.params.peak_margin = 2.0;
+    p
+}
+
+/// Known west of x = 60, a frontier at its edge, and a 2 x 2-cell spot at (20, 80) this
+/// relevant on ground that relevant.
+fn spot_on_ground(spot: f32, ground: f32) -> (SemanticMap, RelevancyGrid, [FrontierCluster; 1]) {
+    let map = map_known(|x, _| x < 60);
+    let rel = relevancy(&map, |x, y| {
+        if (20..22).contains(&x) && (80..82).contains(&y) {
+            spot
+        } else {
+            ground
+        }
+    });
+    (map, rel, [cluster(1, 60, 40)])
+}
+
 fn input<'a>(
     map: &'a SemanticMap,
     relevancy: &'a RelevancyGrid,
@@ -83,6 +107,14 @@ fn input<'a>(
         vehicle_m,
         route_done,
     }
+}
+
+/// Peaks are found on a 2-cell stride: a waypoint within a cell of the spot's corner is on it.
+fn assert_within_a_cell(at: [f32; 2], spot: [f32; 2]) {
+    assert!(
+        (at[0] - spot[0]).abs() <= 1.0 && (at[1] - spot[1]).abs() <= 1.0,
+        "{at:?} is not at {spot:?}"
+    );
 }
 
 fn first_waypoint(plan: LocalPlan) -> [f32; 2] {
@@ -131,24 +163,13 @@ fn relevancy_near_a_frontier_outweighs_a_shorter_flight() {
 
 #[test]
 fn a_mapped_relevant_place_comes_before_any_frontier_and_only_once() {
-    let map = map_known(|x, _| x < 60);
-    let rel = relevancy(&map, |x, y| {
-        if (20..22).contains(&x) && (80..82).contains(&y) {
-            0.9
-        } else {
-            0.1
-        }
-    });
-    let frontiers = [cluster(1, 60, 40)];
+    let (map, rel, frontiers) = spot_on_ground(0.9, 0.1);
     let mut p = planner();
     let at = first_waypoint(
         p.plan_local(&input(&map, &rel, &frontiers, [55.0, 42.0], false))
             .unwrap(),
     );
-    assert!(
-        (at[0] - 20.5).abs() <= 1.0 && (at[1] - 80.5).abs() <= 1.0,
-        "{at:?}"
-    );
+    assert_within_a_cell(at, [20.5, 80.5]);
     // Still on the way: the target stands.
     assert_eq!(
         p.plan_local(&input(&map, &rel, &frontiers, [40.0, 60.0], false))
@@ -217,4 +238,54 @@ fn the_blind_ablation_ignores_peaks_and_relevancy_and_explores_alike() {
             .unwrap(),
     );
     assert_eq!(at_flat, at);
+}
+
+#[test]
+fn a_place_that_stands_out_from_the_ground_is_a_peak_below_the_threshold() {
+    // A 0.45 spot (a paraphrased task's goal) on 0.02 ground: under the 0.6 threshold, but
+    // far above the ground in log-odds.
+    let (map, rel, frontiers) = spot_on_ground(0.45, 0.02);
+    let vehicle = [55.0, 42.0];
+    let at = first_waypoint(
+        contrast_planner()
+            .plan_local(&input(&map, &rel, &frontiers, vehicle, false))
+            .unwrap(),
+    );
+    assert_within_a_cell(at, [20.5, 80.5]);
+    // With the rule off (the default: the floor at the threshold), the frontier.
+    let at = first_waypoint(
+        planner()
+            .plan_local(&input(&map, &rel, &frontiers, vehicle, false))
+            .unwrap(),
+    );
+    assert_eq!(at, [60.5, 42.5]);
+    // Under the floor the spot is noise, however flat the ground; and a spot that does not
+    // stand out from ground as relevant as itself (words that raise every mapped cell, a
+    // lake "surrounded by trees" in a forest) is no peak while nothing reaches 0.6.
+    for (spot, ground) in [(0.25, 0.02), (0.45, 0.4)] {
+        let (map, rel, frontiers) = spot_on_ground(spot, ground);
+        let at = first_waypoint(
+            contrast_planner()
+                .plan_local(&input(&map, &rel, &frontiers, vehicle, false))
+                .unwrap(),
+        );
+        assert_eq!(at, [60.5, 42.5], "spot {spot} on {ground}");
+    }
+}
+
+#[test]
+fn a_place_at_the_threshold_comes_before_a_nearer_one_that_only_stands_out() {
+    let map = map_known(|x, _| x < 60);
+    let rel = relevancy(&map, |x, y| match (x, y) {
+        (50..52, 40..42) => 0.45,
+        (10..12, 90..92) => 0.9,
+        _ => 0.02,
+    });
+    let frontiers = [cluster(1, 60, 40)];
+    let mut p = contrast_planner();
+    let at = first_waypoint(
+        p.plan_local(&input(&map, &rel, &frontiers, [55.0, 42.0], false))
+            .unwrap(),
+    );
+    assert_within_a_cell(at, [10.5, 90.5]);
 }

@@ -97,6 +97,8 @@ pub fn planner_by_name(config: &HaloConfig) -> Result<Box<dyn Planner>, Error> {
         name @ ("gain" | "gain-blind") => Ok(Box::new(GainPlanner::new(GainParams {
             view_radius_m,
             peak_threshold: p.gain_peak_threshold as f32,
+            peak_floor: p.gain_peak_floor as f32,
+            peak_margin: p.gain_peak_margin as f32,
             relevancy_weight: p.gain_relevancy_weight as f32,
             near_radius_m: p.gain_near_radius_m as f32,
             slack_m: p.gain_slack_m as f32,

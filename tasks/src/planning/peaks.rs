@@ -45,3 +45,39 @@ pub fn best_peak(input: &PlannerInput<'_>, search: &PeakSearch<'_>) -> Option<([
     }
     best
 }
+
+/// The relevancy at `quantile` of the known cells, on the same 2-cell stride as
+/// [`best_peak`] (`None`: nothing known yet). `scratch` keeps its capacity between plans.
+pub fn known_relevancy_quantile(
+    input: &PlannerInput<'_>,
+    quantile: f32,
+    scratch: &mut Vec<f32>,
+) -> Option<f32> {
+    let map = input.map;
+    let g = map.geometry();
+    scratch.clear();
+    for iy in (0..g.height).step_by(2) {
+        for ix in (0..g.width).step_by(2) {
+            if map.is_known(ix, iy) {
+                scratch.push(input.relevancy.at(ix, iy));
+            }
+        }
+    }
+    if scratch.is_empty() {
+        return None;
+    }
+    let k = ((scratch.len() - 1) as f32 * quantile.clamp(0.0, 1.0)).round() as usize;
+    let (_, at, _) = scratch.select_nth_unstable_by(k, f32::total_cmp);
+    Some(*at)
+}
+
+/// log(p / (1 - p)), finite at 0 and 1.
+pub fn logit(p: f32) -> f32 {
+    let p = p.clamp(1e-6, 1.0 - 1e-6);
+    (p / (1.0 - p)).ln()
+}
+
+/// The inverse of [`logit`].
+pub fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
