@@ -347,6 +347,24 @@ mod tests {
     }
 
     #[test]
+    fn the_peak_contrast_keys_are_checked_by_name() {
+        let found = problems(&[(
+            "c.toml",
+            "[planner]\ngain_peak_floor = 1.5\ngain_peak_margin = -1.0\n",
+        )]);
+        let keys: Vec<&str> = found.iter().map(|p| p.key.as_str()).collect();
+        assert_eq!(
+            keys,
+            ["planner.gain_peak_floor", "planner.gain_peak_margin"],
+            "{found:?}"
+        );
+        assert!(found[0].message.contains("got 1.5"), "{found:?}");
+        assert!(found[1].message.contains("log-odds"), "{found:?}");
+        let found = problems(&[("d.toml", "[planner]\ngain_peak_margin = nan\n")]);
+        assert_eq!(found[0].key, "planner.gain_peak_margin", "{found:?}");
+    }
+
+    #[test]
     fn broken_toml_names_the_file() {
         let found = problems(&[("broken.toml", "[planner\n")]);
         assert_eq!(found[0].file, "broken.toml");
