@@ -44,7 +44,7 @@ pub struct GainParams {
     /// Below `peak_threshold`, a cell this relevant is a peak when it stands out from the
     /// mapped ground by `peak_margin` (at `peak_threshold` the rule is off).
     pub peak_floor: f32,
-    /// Log-odds above the known cells' [`BACKGROUND_QUANTILE`] that make a cell stand out.
+    /// Log-odds above the known cells' 90th percentile of relevancy that make a cell stand out.
     pub peak_margin: f32,
     /// How much nearby relevancy multiplies a frontier's gain.
     pub relevancy_weight: f32,
@@ -62,11 +62,10 @@ pub struct GainParams {
     pub uses_language: bool,
 }
 
-/// The mapped ground a peak must stand out from: most known cells are ground, trees, roofs
-/// and roads whatever the task, and a goal large enough to fill the top tenth of the known
-/// cells (a stadium seen from above) is already above the absolute threshold's reach of
-/// mistakes.
-pub const BACKGROUND_QUANTILE: f32 = 0.9;
+/// The mapped ground a peak must stand out from. Whatever the task, most known cells are
+/// ground, trees, roofs and roads; the 90th percentile sits among them even when a large
+/// goal (a stadium from above) already fills several percent of the map.
+const BACKGROUND_QUANTILE: f32 = 0.9;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Target {
