@@ -279,6 +279,9 @@ impl<P: Platform> MissionState<P> {
             return Ok(());
         };
         let index = self.task_index;
+        // Periodic tasks pass the time their job was released: a job released before the
+        // previous task ended can see this one's goal, and it was then found at once.
+        let now_ns = now_ns.max(self.task_started_ns);
         tracing::info!(found, reason, "task {} ends", index + 1);
         self.results.push(TaskOutcome {
             text,

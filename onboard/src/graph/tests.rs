@@ -231,6 +231,19 @@ fn a_task_is_refused_when_empty_or_late_and_begun_at_once_when_awaited() {
 }
 
 #[test]
+fn a_task_found_by_a_job_released_before_it_began_ends_when_it_began() {
+    let config = HaloConfig::default();
+    let mut s = mission(&config);
+    s.start_task(0, 0).unwrap();
+    s.queue_task("find the pool", 0).unwrap();
+    s.end_task(true, "found", 5_000).unwrap();
+    // The relevance job released at 4,000 ns sees task 2's goal after task 1 ended.
+    s.end_task(true, "found", 4_000).unwrap();
+    let task_2 = &s.results[1];
+    assert_eq!((task_2.started_s, task_2.ended_s), (5e-6, 5e-6));
+}
+
+#[test]
 fn every_runtime_task_entry_is_a_declared_task() {
     // `runtime.tasks` as the config file spells it: each key names a task of the graph.
     let tasks = serde_json::to_value(&HaloConfig::default().runtime.tasks).unwrap();
