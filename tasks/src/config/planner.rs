@@ -50,8 +50,9 @@ pub struct PlannerConfig {
     /// Gain planner: a mapped cell at least this relevant is flown to before any frontier.
     pub gain_peak_threshold: f64,
     /// Gain planner: below `gain_peak_threshold`, a cell at least this relevant is a peak
-    /// when it stands out from the mapped ground by `gain_peak_margin` (equal to the
-    /// threshold: only the threshold counts).
+    /// when it stands out from the mapped ground by `gain_peak_margin` and is more relevant
+    /// than every peak flown to that was not the goal (equal to the threshold: only the
+    /// threshold counts, the planner before the rule).
     pub gain_peak_floor: f64,
     /// Gain planner: how far above the known cells' 90th percentile of relevancy, in
     /// log-odds, a cell stands out (the contrast a paraphrased task keeps).
@@ -94,8 +95,8 @@ impl Default for PlannerConfig {
             fuel_refine_clusters: 3,
             fuel_replan_m: 10.0,
             gain_peak_threshold: 0.6,
-            gain_peak_floor: 0.6,
-            gain_peak_margin: 3.0,
+            gain_peak_floor: 0.3,
+            gain_peak_margin: 2.0,
             gain_relevancy_weight: 4.0,
             gain_near_radius_m: 10.0,
             gain_slack_m: 10.0,

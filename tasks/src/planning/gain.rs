@@ -19,7 +19,10 @@
 //! least `peak_floor`, and `peak_margin` above the known cells' 90th percentile in log-odds.
 //! The second rule is for the user's words: a paraphrase moves every cosine with the task
 //! together, so a goal asked as "the soccer arena" peaks at 0.5 instead of 0.93 while the
-//! ground around it falls as far, and only its contrast with that ground stays.
+//! ground around it falls as far, and only its contrast with that ground stays. A place
+//! flown to that was not the goal raises that bar to its own relevancy: where the goal has
+//! look-alikes (every car stands out from the road when a blue one is asked for in other
+//! words), only a place more relevant than the look-alike already seen is worth a detour.
 //!
 //! `gain-blind` is the same planner with the task taken out (no peaks, no relevancy weight):
 //! the ablation that says how much of Gain's competitive ratio the language earns and how
@@ -87,6 +90,8 @@ pub struct GainPlanner {
     target: Option<Target>,
     /// Peaks flown to during this task.
     visited: Vec<[f32; 2]>,
+    /// The highest relevancy of a peak flown to during this task that was not the goal.
+    spent_relevancy: f32,
     /// The known cells' relevancies, reused by every plan.
     scratch: Vec<f32>,
 }
@@ -97,19 +102,23 @@ impl GainPlanner {
             params,
             target: None,
             visited: Vec::new(),
+            spent_relevancy: 0.0,
             scratch: Vec::new(),
         }
     }
 
     /// Below the absolute threshold, the relevancy that makes a known cell stand out from
-    /// this plan's map (`None`: the rule is off or nothing is known).
+    /// this plan's map and from the places already flown to (`None`: the rule is off,
+    /// nothing is known, or a place flown to was at the threshold).
     fn standing_out(&mut self, input: &PlannerInput<'_>) -> Option<f32> {
         let p = self.params;
         if p.peak_floor >= p.peak_threshold {
             return None;
         }
         let ground = known_relevancy_quantile(input, BACKGROUND_QUANTILE, &mut self.scratch)?;
-        let threshold = sigmoid(logit(ground) + p.peak_margin).max(p.peak_floor);
+        let threshold = sigmoid(logit(ground) + p.peak_margin)
+            .max(p.peak_floor)
+            .max(self.spent_relevancy.next_up());
         (threshold < p.peak_threshold).then_some(threshold)
     }
 
@@ -173,6 +182,14 @@ impl GainPlanner {
     }
 }
 
+/// The relevancy of the cell under `at` (0 off the map).
+fn relevancy_at(input: &PlannerInput<'_>, at: [f32; 2]) -> f32 {
+    input
+        .map
+        .cell_of(at[0], at[1])
+        .map_or(0.0, |(ix, iy)| input.relevancy.at(ix, iy))
+}
+
 /// Mean relevancy of the known cells within `radius_m` of the cluster's bounding box.
 fn mean_relevancy_near(
     cluster: &FrontierCluster,
@@ -210,6 +227,7 @@ impl Planner for GainPlanner {
     fn reset(&mut self) {
         self.target = None;
         self.visited.clear();
+        self.spent_relevancy = 0.0;
     }
 
     fn plan_local(&mut self, input: &PlannerInput<'_>) -> Result<LocalPlan, Error> {
@@ -219,6 +237,7 @@ impl Planner for GainPlanner {
             && (input.route_done || distance(at, input.vehicle_m) < p.visited_radius_m)
         {
             self.visited.push(at);
+            self.spent_relevancy = self.spent_relevancy.max(relevancy_at(input, at));
             self.target = None;
         }
         if let Some(peak) = self.next_peak(input) {

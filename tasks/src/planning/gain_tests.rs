@@ -48,6 +48,7 @@ fn cluster(id: u64, x: u32, y: u32) -> FrontierCluster {
     }
 }
 
+/// Gain with only the absolute peak threshold (the contrast rule off).
 fn planner() -> GainPlanner {
     GainPlanner::new(GainParams {
         view_radius_m: 15.0,
@@ -71,7 +72,7 @@ fn blind_planner() -> GainPlanner {
     p
 }
 
-/// Gain with the contrast rule on, as `docs/results/peak_contrast/` measured it.
+/// Gain with the contrast rule on, as the config's defaults set it.
 fn contrast_planner() -> GainPlanner {
     let mut p = planner();
     p.params.peak_floor = 0.3;
@@ -252,7 +253,7 @@ fn a_place_that_stands_out_from_the_ground_is_a_peak_below_the_threshold() {
             .unwrap(),
     );
     assert_within_a_cell(at, [20.5, 80.5]);
-    // With the rule off (the default: the floor at the threshold), the frontier.
+    // With the rule off (the floor at the threshold), the frontier.
     let at = first_waypoint(
         planner()
             .plan_local(&input(&map, &rel, &frontiers, vehicle, false))
@@ -273,19 +274,53 @@ fn a_place_that_stands_out_from_the_ground_is_a_peak_below_the_threshold() {
     }
 }
 
+/// Known west of x = 60, a frontier at its edge, and 2 x 2-cell spots (corner, relevancy)
+/// on 0.02 ground.
+fn spots_on_ground(
+    spots: &[([u32; 2], f32)],
+) -> (SemanticMap, RelevancyGrid, [FrontierCluster; 1]) {
+    let map = map_known(|x, _| x < 60);
+    let rel = relevancy(&map, |x, y| {
+        spots
+            .iter()
+            .find(|([sx, sy], _)| (*sx..sx + 2).contains(&x) && (*sy..sy + 2).contains(&y))
+            .map_or(0.02, |(_, r)| *r)
+    });
+    (map, rel, [cluster(1, 60, 40)])
+}
+
+/// The first waypoint `p` plans on a scene from `spots_on_ground`.
+fn plan_on(
+    p: &mut GainPlanner,
+    scene: &(SemanticMap, RelevancyGrid, [FrontierCluster; 1]),
+    vehicle_m: [f32; 2],
+    route_done: bool,
+) -> [f32; 2] {
+    let (map, rel, frontiers) = scene;
+    first_waypoint(
+        p.plan_local(&input(map, rel, frontiers, vehicle_m, route_done))
+            .unwrap(),
+    )
+}
+
 #[test]
 fn a_place_at_the_threshold_comes_before_a_nearer_one_that_only_stands_out() {
-    let map = map_known(|x, _| x < 60);
-    let rel = relevancy(&map, |x, y| match (x, y) {
-        (50..52, 40..42) => 0.45,
-        (10..12, 90..92) => 0.9,
-        _ => 0.02,
-    });
-    let frontiers = [cluster(1, 60, 40)];
-    let mut p = contrast_planner();
-    let at = first_waypoint(
-        p.plan_local(&input(&map, &rel, &frontiers, [55.0, 42.0], false))
-            .unwrap(),
-    );
+    let scene = spots_on_ground(&[([50, 40], 0.45), ([10, 90], 0.9)]);
+    let at = plan_on(&mut contrast_planner(), &scene, [55.0, 42.0], false);
     assert_within_a_cell(at, [10.5, 90.5]);
+}
+
+#[test]
+fn after_a_look_alike_only_a_more_relevant_place_stands_out() {
+    // Three cars that stand out from the road: the nearest (0.45) is flown to first, and
+    // was not the goal; the one as relevant is then no peak, the more relevant one is.
+    let scene = spots_on_ground(&[([50, 40], 0.45), ([30, 10], 0.45), ([10, 90], 0.5)]);
+    let mut p = contrast_planner();
+    assert_within_a_cell(plan_on(&mut p, &scene, [55.0, 42.0], false), [50.5, 40.5]);
+    assert_within_a_cell(plan_on(&mut p, &scene, [51.0, 41.0], true), [10.5, 90.5]);
+    // That one was not the goal either: nothing left stands out above it, so the frontier.
+    assert_eq!(plan_on(&mut p, &scene, [11.0, 91.0], true), [60.5, 42.5]);
+    // Without the first look-alike spent, the as-relevant car is still a peak.
+    p.reset();
+    assert_within_a_cell(plan_on(&mut p, &scene, [29.0, 11.0], false), [30.5, 10.5]);
 }
