@@ -45,7 +45,8 @@ pub struct GainParams {
     /// A mapped cell at least this relevant is flown to before any frontier.
     pub peak_threshold: f32,
     /// Below `peak_threshold`, a cell this relevant is a peak when it stands out from the
-    /// mapped ground by `peak_margin` (at `peak_threshold` the rule is off).
+    /// mapped ground by `peak_margin` and from the look-alikes flown to (at
+    /// `peak_threshold` the rule is off).
     pub peak_floor: f32,
     /// Log-odds above the known cells' 90th percentile of relevancy that make a cell stand out.
     pub peak_margin: f32,
@@ -112,13 +113,14 @@ impl GainPlanner {
     /// nothing is known, or a place flown to was at the threshold).
     fn standing_out(&mut self, input: &PlannerInput<'_>) -> Option<f32> {
         let p = self.params;
-        if p.peak_floor >= p.peak_threshold {
+        // The floor and the look-alikes bound the answer from below: at the threshold
+        // already, the map need not be scanned.
+        let bar = p.peak_floor.max(self.spent_relevancy.next_up());
+        if bar >= p.peak_threshold {
             return None;
         }
         let ground = known_relevancy_quantile(input, BACKGROUND_QUANTILE, &mut self.scratch)?;
-        let threshold = sigmoid(logit(ground) + p.peak_margin)
-            .max(p.peak_floor)
-            .max(self.spent_relevancy.next_up());
+        let threshold = sigmoid(logit(ground) + p.peak_margin).max(bar);
         (threshold < p.peak_threshold).then_some(threshold)
     }
 
