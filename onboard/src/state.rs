@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use halo_tasks::config::HaloConfig;
 use halo_tasks::mission::{MapCore, Termination, TerminationInput, VehicleView};
-use halo_tasks::perception::TextEncoder;
+use halo_tasks::perception::{TextEncoder, split_compounds};
 use halo_tasks::planning::LocalPlan;
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
@@ -218,7 +218,7 @@ impl<P: Platform> MissionState<P> {
             )));
         }
         let form = self.config.perception.relevancy.task_form;
-        if let Err(e) = form.embed(self.text.as_ref(), text) {
+        if let Err(e) = form.embed(self.text.as_ref(), &self.asked(text)) {
             return Ok(TaskQueued::Refused(format!(
                 "the text encoder refused it: {e}"
             )));
@@ -232,6 +232,16 @@ impl<P: Platform> MissionState<P> {
             return Ok(TaskQueued::Started { number });
         }
         Ok(TaskQueued::After { number })
+    }
+
+    /// The words the encoder is asked for `text`: the user's, with the compounds its
+    /// vocabulary lacks split when the config says so.
+    fn asked(&self, text: &str) -> String {
+        if self.config.perception.relevancy.split_compounds {
+            split_compounds(text, |word| self.text.knows_word(word))
+        } else {
+            text.to_owned()
+        }
     }
 
     pub fn task(&self) -> Option<&str> {
@@ -264,11 +274,12 @@ impl<P: Platform> MissionState<P> {
         };
         self.termination = self.platform.begin_task(index, &text, now_ns)?;
         let form = self.config.perception.relevancy.task_form;
-        let embedding = form.embed(self.text.as_ref(), &text)?;
+        let asked = self.asked(&text);
+        let embedding = form.embed(self.text.as_ref(), &asked)?;
         self.core.set_task(embedding)?;
         self.set_route(Vec::new());
         self.task_started_ns = now_ns;
-        let queries = form.queries(&text).join(" | ");
+        let queries = form.queries(&asked).join(" | ");
         tracing::info!(task = %text, %queries, "task {} begins", index + 1);
         Ok(())
     }

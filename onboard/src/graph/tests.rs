@@ -75,15 +75,18 @@ fn state(config: &HaloConfig) -> Arc<Mutex<MissionState<Bare>>> {
     Arc::new(Mutex::new(mission(config)))
 }
 
-fn mission(config: &HaloConfig) -> MissionState<Bare> {
-    let grid = GridGeometry {
+fn grid() -> GridGeometry {
+    GridGeometry {
         origin_x: -50.0,
         origin_y: -50.0,
         cell_size: 1.0,
         width: 100,
         height: 100,
-    };
-    let core = MapCore::for_grid(config, grid, 64 * 48, &FlatText(4)).unwrap();
+    }
+}
+
+fn mission(config: &HaloConfig) -> MissionState<Bare> {
+    let core = MapCore::for_grid(config, grid(), 64 * 48, &FlatText(4)).unwrap();
     MissionState::new(
         config.clone(),
         core,
@@ -291,4 +294,52 @@ fn a_bare_mission_runs_on_the_virtual_clock_to_its_time_limit() {
     let vehicle = report.tasks.iter().find(|t| t.name == "vehicle").unwrap();
     assert!(vehicle.completions >= 20, "{vehicle:?}");
     assert_eq!(report.total_misses(), 0);
+}
+
+/// A text encoder that knows every word but "lakeshore" and keeps the texts it is asked.
+#[derive(Default)]
+struct Listening(Mutex<Vec<String>>);
+
+impl halo_tasks::perception::TextEncoder for Listening {
+    fn dim(&self) -> usize {
+        4
+    }
+    fn model_id(&self) -> &str {
+        "listening"
+    }
+    fn knows_word(&self, word: &str) -> bool {
+        word != "lakeshore"
+    }
+    fn embed(&self, text: &str) -> Result<Vec<f32>, halo_tasks::Error> {
+        self.0.lock().unwrap().push(text.to_owned());
+        halo_tasks::perception::TextEncoder::embed(&FlatText(4), text)
+    }
+}
+
+#[test]
+fn the_encoder_is_asked_a_compound_it_lacks_as_two_words_unless_told_not_to() {
+    for (split, asked) in [
+        (true, "house on the lake shore"),
+        (false, "house on the lakeshore"),
+    ] {
+        let mut config = HaloConfig::default();
+        config.perception.relevancy.split_compounds = split;
+        let core = MapCore::for_grid(&config, grid(), 64, &FlatText(4)).unwrap();
+        let listening = Arc::new(Listening::default());
+        let mut s = MissionState::new(
+            config.clone(),
+            core,
+            listening.clone(),
+            vec!["house on the lakeshore".to_owned()],
+            Bare,
+        );
+        s.start_task(0, 0).unwrap();
+        assert_eq!(
+            *listening.0.lock().unwrap(),
+            [asked],
+            "split_compounds = {split}"
+        );
+        // The mission keeps the user's words: only the encoder is asked otherwise.
+        assert_eq!(s.task(), Some("house on the lakeshore"));
+    }
 }

@@ -280,6 +280,26 @@ mod tests {
     }
 
     #[test]
+    fn split_compounds_takes_a_bool_and_names_its_key_otherwise() {
+        let found = problems(&[(
+            "a.toml",
+            "[perception.relevancy]\nsplit_compounds = \"yes\"\n",
+        )]);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert_eq!(
+            found[0].key, "perception.relevancy.split_compounds",
+            "{found:?}"
+        );
+        assert!(
+            problems(&[(
+                "a.toml",
+                "[perception.relevancy]\nsplit_compounds = false\n"
+            )])
+            .is_empty()
+        );
+    }
+
+    #[test]
     fn a_wrong_type_names_the_key() {
         let found = problems(&[("a.toml", "[vehicle]\naltitude_m = \"high\"\n")]);
         assert_eq!(found[0].key, "vehicle.altitude_m", "{found:?}");

@@ -143,6 +143,9 @@ pub struct RelevancyConfig {
     /// best on the paraphrase set), `canonical` ("Where can I cross the river?" asked as
     /// "find somewhere to cross the river") or `ensemble` (the mean of the two).
     pub task_form: TaskForm,
+    /// Write a compound the encoder's vocabulary lacks as the two words it has ("house on
+    /// the lakeshore" asked as "house on the lake shore"; `perception::split_compounds`).
+    pub split_compounds: bool,
 }
 
 impl Default for RelevancyConfig {
@@ -153,6 +156,7 @@ impl Default for RelevancyConfig {
                 .map(str::to_owned)
                 .to_vec(),
             task_form: TaskForm::Verbatim,
+            split_compounds: true,
         }
     }
 }

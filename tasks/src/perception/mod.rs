@@ -11,6 +11,7 @@
 #[cfg(feature = "tract")]
 mod cache;
 pub mod catalogue;
+mod compounds;
 mod depth_pose;
 mod descriptor;
 #[cfg(any(test, feature = "fixtures"))]
@@ -38,6 +39,7 @@ mod vggt_pose;
 
 #[cfg(feature = "tract")]
 pub use cache::EmbeddingCache;
+pub use compounds::split_compounds;
 pub use depth_pose::{BatchImage, DepthPoseModel, FrameReconstruction, PinholeIntrinsics};
 pub use descriptor::{descriptor_distance, place_descriptor};
 pub use image::{ImageEncoder, PatchFeatures, RgbImage};

@@ -14,6 +14,14 @@ pub trait TextEncoder: Send + Sync {
     /// The L2-normalised embedding of `text`.
     fn embed(&self, text: &str) -> Result<Vec<f32>, Error>;
 
+    /// Whether `word` (lower case) is a whole token of the encoder's vocabulary, for
+    /// [`split_compounds`](super::split_compounds). An encoder without a vocabulary knows
+    /// every word, so nothing is split for it.
+    fn knows_word(&self, word: &str) -> bool {
+        let _ = word;
+        true
+    }
+
     /// Embeddings of several texts, in order.
     fn embed_all(&self, texts: &[&str]) -> Result<Vec<Vec<f32>>, Error> {
         texts.iter().map(|t| self.embed(t)).collect()

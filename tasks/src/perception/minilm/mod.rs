@@ -229,6 +229,10 @@ impl TextEncoder for MiniLmEncoder {
         &self.model_id
     }
 
+    fn knows_word(&self, word: &str) -> bool {
+        self.tokenizer.token_to_id(word).is_some()
+    }
+
     fn embed(&self, text: &str) -> Result<Vec<f32>, Error> {
         if let Some(v) = self.cache.get(text) {
             return Ok(v);

@@ -92,6 +92,48 @@ fn cached_embeddings_equal_fresh_ones() {
 }
 
 #[test]
+fn its_vocabulary_splits_the_compounds_it_has_no_token_for() {
+    let Some(encoder) = load_for_tests() else {
+        return;
+    };
+    let split = |text| crate::perception::split_compounds(text, |w| encoder.knows_word(w));
+    assert_eq!(split("house on the lakeshore"), "house on the lake shore");
+    assert_eq!(split("locate a footbridge"), "locate a foot bridge");
+    // Whole tokens stay whole, and "picnic" + "king" is an inflection, not two words.
+    for kept in [
+        "locate a lakeside cottage",
+        "a picnicking family",
+        "find a blue car",
+    ] {
+        assert_eq!(split(kept), kept);
+    }
+    // Why it pays: split, the words sit nearer the same request asked in whole words
+    // (measured: +0.144 and +0.097 in cosine, which the relevancy's temperature of 100 makes
+    // 4x and 2.6x in odds).
+    for (compound, split_words, plain) in [
+        (
+            "find a lakehouse",
+            "find a lake house",
+            "find a house near the lake",
+        ),
+        (
+            "locate a footbridge",
+            "locate a foot bridge",
+            "find a bridge",
+        ),
+    ] {
+        assert_eq!(split(compound), split_words);
+        let plain = encoder.embed(plain).unwrap();
+        let whole = cosine(&encoder.embed(compound).unwrap(), &plain);
+        let parts = cosine(&encoder.embed(split_words).unwrap(), &plain);
+        assert!(
+            parts > whole + 0.05,
+            "{compound}: split {parts} against whole {whole}"
+        );
+    }
+}
+
+#[test]
 fn text_past_max_tokens_is_truncated_not_refused() {
     // At 32 tokens rather than the default 256: the same truncation, and a 256-token
     // sequence takes over 5 minutes under emulation (scripts/cross-test.sh).
