@@ -126,5 +126,51 @@ fn a_small_table2_writes_its_tables_and_plots_resumes_and_merges() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert_eq!(runs_without_wall_time(&merged), runs);
+
+    // The oracle ends a task within 30 m of a goal's centre, so at 31 m of its bounds every
+    // run that found the blue car passed one.
+    let out = halo(&[
+        "experiment",
+        "passes",
+        whole.to_str().unwrap(),
+        "--classes",
+        "blue_car,road",
+        "--radius-m",
+        "31",
+    ]);
+    let md = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: Vec<Vec<&str>> = md
+        .lines()
+        .filter(|l| l.starts_with("| tiny |"))
+        .map(|l| l.split('|').map(str::trim).collect())
+        .collect();
+    assert_eq!(rows.len(), 6, "{md}");
+    for row in &rows {
+        let planner = row[2];
+        let found = runs
+            .iter()
+            .filter(|r| r["planner"] == planner && r["tasks"][0]["reason"] == "found")
+            .count();
+        let passing: usize = row[7].parse().unwrap();
+        assert!(passing >= found, "{planner}: {passing} < {found}\n{md}");
+    }
+    let missing = halo(&[
+        "experiment",
+        "passes",
+        base.join("nowhere").to_str().unwrap(),
+        "--classes",
+        "road",
+    ]);
+    assert!(!missing.status.success());
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("no runs/ folder"));
+    assert!(
+        !base.join("nowhere").exists(),
+        "reading must not create the folder"
+    );
     std::fs::remove_dir_all(&base).unwrap();
 }

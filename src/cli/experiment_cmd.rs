@@ -1,5 +1,6 @@
-//! `halo experiment table2` (the paper's Table II protocol over every planner) and
-//! `halo experiment merge` (join the output folders of shards).
+//! `halo experiment table2` (the paper's Table II protocol over every planner),
+//! `halo experiment merge` (join the output folders of shards) and `halo experiment passes`
+//! (which landmarks each planner's runs flew past).
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -11,8 +12,8 @@ use halo_runtime::Stopwatch;
 use halo_sim::config::SimSetup;
 use halo_sim::experiment::{
     Event, ExperimentMission, RunRecord, RunSpec, RunStore, Seeds, Shard, Summary, execute,
-    plan_runs, write_cr_bars, write_runs_jsonl, write_table_csv, write_table_md,
-    write_trajectories,
+    passes_md, plan_runs, tally_passes, write_cr_bars, write_runs_jsonl, write_table_csv,
+    write_table_md, write_trajectories,
 };
 use halo_sim::missions::{TABLE_II, TABLE_II_PLANNERS};
 use halo_sim::run::{RunOptions, run_mission};
@@ -29,6 +30,28 @@ pub enum ExperimentCommand {
     Table2(Table2Args),
     /// Join the runs of shard output folders into --out and write the tables and plots.
     Merge(MergeArgs),
+    /// Count, per mission and planner, the instances of some classes that the runs' paths
+    /// came near (the look-alikes of a goal a planner is drawn to), as a Markdown table.
+    Passes(PassesArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct PassesArgs {
+    /// Output folders of `table2` (their runs/ hold the trajectories).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Surface classes to count, comma-separated (e.g. lake_house,house).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub classes: Vec<String>,
+    /// A path within this of an instance's bounds passes it, metres.
+    #[arg(long, default_value_t = 15.0)]
+    pub radius_m: f32,
+    /// Only these missions, comma-separated (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub missions: Vec<String>,
+    /// Only these planners, comma-separated (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub planners: Vec<String>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -90,7 +113,43 @@ pub fn run(command: &ExperimentCommand) -> anyhow::Result<ExitCode> {
     match command {
         ExperimentCommand::Table2(args) => table2(args),
         ExperimentCommand::Merge(args) => merge(args),
+        ExperimentCommand::Passes(args) => passes(args),
     }
+}
+
+fn passes(args: &PassesArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        args.radius_m.is_finite() && args.radius_m >= 0.0,
+        "--radius-m: expected a distance in metres, got {}",
+        args.radius_m
+    );
+    let mut records: Vec<RunRecord> = Vec::new();
+    for dir in &args.dirs {
+        // Reading must not leave an empty store behind a mistyped folder.
+        anyhow::ensure!(
+            dir.join("runs").is_dir(),
+            "{}: no runs/ folder (expected an output folder of `halo experiment table2`)",
+            dir.display()
+        );
+        let store = RunStore::open(dir).with_context(|| format!("runs of {}", dir.display()))?;
+        let wanted = |list: &[String], name: &String| list.is_empty() || list.contains(name);
+        records.extend(
+            store
+                .all()?
+                .into_values()
+                .filter(|r| wanted(&args.missions, &r.mission))
+                .filter(|r| wanted(&args.planners, &r.planner)),
+        );
+    }
+    anyhow::ensure!(!records.is_empty(), "no runs found in {:?}", args.dirs);
+    // Plan order: mission, planner, then seed and start.
+    records.sort_by(|a, b| {
+        (&a.mission, &a.planner, a.seed, a.start).cmp(&(&b.mission, &b.planner, b.seed, b.start))
+    });
+    let refs: Vec<&RunRecord> = records.iter().collect();
+    let tallies = tally_passes(&refs, &args.classes, args.radius_m)?;
+    print!("{}", passes_md(&tallies, &args.classes, args.radius_m));
+    Ok(ExitCode::SUCCESS)
 }
 
 fn missions(args: &Table2Args) -> anyhow::Result<Vec<ExperimentMission>> {

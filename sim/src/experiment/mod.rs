@@ -5,6 +5,7 @@
 //! so results do not depend on `jobs`, on the shard, or on which runs were resumed; only the
 //! wall time differs.
 
+mod passes;
 mod plots;
 mod record;
 mod schedule;
@@ -13,6 +14,7 @@ mod stats;
 mod store;
 mod table;
 
+pub use passes::{PassTally, passes, passes_md, tally_passes};
 pub use plots::{write_cr_bars, write_trajectories};
 pub use record::{RunRecord, TaskRecord};
 pub use schedule::{Event, Seeds, Shard, execute};
