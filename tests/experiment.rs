@@ -129,10 +129,12 @@ fn a_small_table2_writes_its_tables_and_plots_resumes_and_merges() {
 
     // The oracle ends a task within 30 m of a goal's centre, so at 31 m of its bounds every
     // run that found the blue car passed one.
+    // A run stored in two folders (the whole and a shard) counts once.
     let out = halo(&[
         "experiment",
         "passes",
         whole.to_str().unwrap(),
+        a.to_str().unwrap(),
         "--classes",
         "blue_car,road",
         "--radius-m",
@@ -152,6 +154,7 @@ fn a_small_table2_writes_its_tables_and_plots_resumes_and_merges() {
     assert_eq!(rows.len(), 6, "{md}");
     for row in &rows {
         let planner = row[2];
+        assert_eq!(row[3], "1", "{planner}: one run per planner\n{md}");
         let found = runs
             .iter()
             .filter(|r| r["planner"] == planner && r["tasks"][0]["reason"] == "found")

@@ -123,7 +123,9 @@ fn passes(args: &PassesArgs) -> anyhow::Result<ExitCode> {
         "--radius-m: expected a distance in metres, got {}",
         args.radius_m
     );
-    let mut records: Vec<RunRecord> = Vec::new();
+    // By key, a later folder's run replacing an earlier one's, as `merge` joins them: a run
+    // stored in two folders is counted once.
+    let mut by_key: std::collections::BTreeMap<String, RunRecord> = Default::default();
     for dir in &args.dirs {
         // Reading must not leave an empty store behind a mistyped folder.
         anyhow::ensure!(
@@ -133,14 +135,15 @@ fn passes(args: &PassesArgs) -> anyhow::Result<ExitCode> {
         );
         let store = RunStore::open(dir).with_context(|| format!("runs of {}", dir.display()))?;
         let wanted = |list: &[String], name: &String| list.is_empty() || list.contains(name);
-        records.extend(
+        by_key.extend(
             store
                 .all()?
-                .into_values()
-                .filter(|r| wanted(&args.missions, &r.mission))
-                .filter(|r| wanted(&args.planners, &r.planner)),
+                .into_iter()
+                .filter(|(_, r)| wanted(&args.missions, &r.mission))
+                .filter(|(_, r)| wanted(&args.planners, &r.planner)),
         );
     }
+    let mut records: Vec<RunRecord> = by_key.into_values().collect();
     anyhow::ensure!(!records.is_empty(), "no runs found in {:?}", args.dirs);
     // Plan order: mission, planner, then seed and start.
     records.sort_by(|a, b| {
