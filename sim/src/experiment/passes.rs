@@ -6,8 +6,6 @@
 //! path came near says where the metres went, run for run, from the stored trajectories and
 //! the seeded worlds (the same seed and size give the same world).
 
-use std::collections::BTreeMap;
-
 use glam::Vec2;
 
 use super::RunRecord;
@@ -44,8 +42,9 @@ pub fn tally_passes(
     for class in classes {
         ClassId::from_name(class).ok_or_else(|| SimError::UnknownClass(class.clone()))?;
     }
-    let mut worlds: BTreeMap<(String, u64, u32), World> = BTreeMap::new();
     let mut tallies: Vec<PassTally> = Vec::new();
+    // Per record: its tally and its world (name, seed, size).
+    let mut jobs: Vec<(usize, (String, u64, u32), WorldKind)> = Vec::new();
     for record in records {
         if record.trajectory_m.is_empty() && record.travelled_m > 0.0 {
             return Err(SimError::Config(format!(
@@ -55,14 +54,6 @@ pub fn tally_passes(
         }
         let kind: WorldKind = record.world.parse()?;
         let size_m = record.world_size_m.unwrap_or(kind.native_size_m());
-        let key = (record.world.clone(), record.seed, size_m.to_bits());
-        if !worlds.contains_key(&key) {
-            worlds.insert(
-                key.clone(),
-                World::generate_sized(kind, record.seed, size_m)?,
-            );
-        }
-        let world = &worlds[&key];
         let at = match tallies
             .iter()
             .position(|t| t.mission == record.mission && t.planner == record.planner)
@@ -79,16 +70,31 @@ pub fn tally_passes(
                 tallies.len() - 1
             }
         };
-        let tally = &mut tallies[at];
-        tally.runs += 1;
-        tally.travelled_m += record.travelled_m;
-        for (class, passed) in classes.iter().zip(&mut tally.passed) {
-            let n = world
-                .instances_of(class)
-                .filter(|i| passes(&record.trajectory_m, i, radius_m))
-                .count();
-            passed.0 += n;
-            passed.1 += usize::from(n > 0);
+        jobs.push((
+            at,
+            (record.world.clone(), record.seed, size_m.to_bits()),
+            kind,
+        ));
+    }
+    // World by world, one held at a time: a 1 km world takes about 140 MB.
+    let mut order: Vec<usize> = (0..records.len()).collect();
+    order.sort_by(|a, b| jobs[*a].1.cmp(&jobs[*b].1));
+    for same_world in order.chunk_by(|a, b| jobs[*a].1 == jobs[*b].1) {
+        let (_, (_, seed, size_bits), kind) = &jobs[same_world[0]];
+        let world = World::generate_sized(*kind, *seed, f32::from_bits(*size_bits))?;
+        for &k in same_world {
+            let record = records[k];
+            let tally = &mut tallies[jobs[k].0];
+            tally.runs += 1;
+            tally.travelled_m += record.travelled_m;
+            for (class, passed) in classes.iter().zip(&mut tally.passed) {
+                let n = world
+                    .instances_of(class)
+                    .filter(|i| passes(&record.trajectory_m, i, radius_m))
+                    .count();
+                passed.0 += n;
+                passed.1 += usize::from(n > 0);
+            }
         }
     }
     Ok(tallies)
