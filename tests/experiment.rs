@@ -175,5 +175,18 @@ fn a_small_table2_writes_its_tables_and_plots_resumes_and_merges() {
         !base.join("nowhere").exists(),
         "reading must not create the folder"
     );
+    for (flag, value) in [("--radius-m", "nan"), ("--classes", "lake_hut")] {
+        let mut args = vec!["experiment", "passes", whole.to_str().unwrap(), flag, value];
+        if flag != "--classes" {
+            args.extend(["--classes", "road"]);
+        }
+        let bad = halo(&args);
+        let stderr = String::from_utf8_lossy(&bad.stderr);
+        let named = if flag == "--classes" { value } else { flag };
+        assert!(
+            !bad.status.success() && stderr.contains(named),
+            "{flag} {value}: {stderr}"
+        );
+    }
     std::fs::remove_dir_all(&base).unwrap();
 }
