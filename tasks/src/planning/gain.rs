@@ -34,6 +34,7 @@ use super::tour::{candidate_clusters, same_cluster};
 use super::view::unknown_within;
 use super::{LocalPlan, Planner, PlannerInput, Route};
 use crate::Error;
+use crate::config::NearRelevancy;
 use crate::mapping::{FrontierCluster, RelevancyGrid, SemanticMap};
 
 /// The planner's knobs (`planner.gain_*` in the config).
@@ -52,14 +53,19 @@ pub struct GainParams {
     pub peak_margin: f32,
     /// How much nearby relevancy multiplies a frontier's gain.
     pub relevancy_weight: f32,
-    /// Known cells this close to a frontier's cells make its nearby relevancy (their mean).
+    /// Known cells this close to a frontier's cells make its nearby relevancy.
     pub near_radius_m: f32,
+    /// How those cells make it.
+    pub near: NearRelevancy,
     /// Added to every distance: a frontier next to the vehicle is not worth infinitely more.
     pub slack_m: f32,
     /// Another target must score this many times the current one's to take over.
     pub switch_ratio: f32,
     /// Peaks within this of a place already flown to are spent.
     pub visited_radius_m: f32,
+    /// A frontier behind the vehicle's heading has its score divided by 1 + this
+    /// (beside it, by 1 + half of this): a sweep does not turn back for what it can take later.
+    pub turn_weight: f32,
     pub min_distance_m: f32,
     pub track_radius_m: f32,
     /// `false`: the ablation `gain-blind`, which never reads the relevancy.
@@ -95,6 +101,8 @@ pub struct GainPlanner {
     spent_relevancy: f32,
     /// The known cells' relevancies, reused by every plan.
     scratch: Vec<f32>,
+    /// Unit direction of the last route set, from where the vehicle was then.
+    heading: Option<[f32; 2]>,
 }
 
 impl GainPlanner {
@@ -105,6 +113,7 @@ impl GainPlanner {
             visited: Vec::new(),
             spent_relevancy: 0.0,
             scratch: Vec::new(),
+            heading: None,
         }
     }
 
@@ -147,41 +156,75 @@ impl GainPlanner {
         }
     }
 
-    fn frontier_score(&self, input: &PlannerInput<'_>, cluster: &FrontierCluster) -> f32 {
+    fn frontier_score(
+        &self,
+        input: &PlannerInput<'_>,
+        cluster: &FrontierCluster,
+        ground: Option<f32>,
+    ) -> f32 {
         let gain = unknown_within(input.map, cluster.centroid_m, self.params.view_radius_m);
         let near = if self.params.uses_language {
-            mean_relevancy_near(
+            relevancy_near(
                 cluster,
                 input.map,
                 input.relevancy,
                 self.params.near_radius_m,
+                self.params.near,
+                ground.unwrap_or(0.0),
             )
         } else {
             0.0
         };
         gain as f32 * (1.0 + self.params.relevancy_weight * near)
             / (distance(cluster.centroid_m, input.vehicle_m) + self.params.slack_m)
+            / (1.0 + self.params.turn_weight * self.turn(input.vehicle_m, cluster.centroid_m))
+    }
+
+    /// The known cells' background relevancy, where the frontiers' score reads it.
+    fn ground(&mut self, input: &PlannerInput<'_>) -> Option<f32> {
+        (self.params.uses_language && self.params.near == NearRelevancy::Excess)
+            .then(|| known_relevancy_quantile(input, BACKGROUND_QUANTILE, &mut self.scratch))
+            .flatten()
     }
 
     fn best_frontier<'a>(
         &self,
         input: &PlannerInput<'_>,
         clusters: &[&'a FrontierCluster],
+        ground: Option<f32>,
     ) -> Option<(&'a FrontierCluster, f32)> {
         clusters
             .iter()
-            .map(|c| (*c, self.frontier_score(input, c)))
+            .map(|c| (*c, self.frontier_score(input, c, ground)))
             .filter(|(_, s)| *s > 0.0)
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.id.cmp(&a.0.id)))
     }
 
-    fn route_to(&mut self, target: Target) -> LocalPlan {
+    /// How far going to `to` turns from the heading: 0 ahead, 1 behind (0 with no heading).
+    fn turn(&self, from: [f32; 2], to: [f32; 2]) -> f32 {
+        match (self.heading, unit(from, to)) {
+            (Some(h), Some(d)) => (1.0 - (h[0] * d[0] + h[1] * d[1])) / 2.0,
+            _ => 0.0,
+        }
+    }
+
+    fn route_to(&mut self, vehicle_m: [f32; 2], target: Target) -> LocalPlan {
         self.target = Some(target);
+        if let Some(d) = unit(vehicle_m, target.at()) {
+            self.heading = Some(d);
+        }
         LocalPlan::Route(Route {
             waypoints_m: vec![target.at()],
             region: None,
         })
     }
+}
+
+/// The unit vector from `from` to `to` (`None` closer than a metre).
+fn unit(from: [f32; 2], to: [f32; 2]) -> Option<[f32; 2]> {
+    let (dx, dy) = (to[0] - from[0], to[1] - from[1]);
+    let d = (dx * dx + dy * dy).sqrt();
+    (d >= 1.0).then(|| [dx / d, dy / d])
 }
 
 /// The relevancy of the cell under `at` (0 off the map).
@@ -192,12 +235,15 @@ fn relevancy_at(input: &PlannerInput<'_>, at: [f32; 2]) -> f32 {
         .map_or(0.0, |(ix, iy)| input.relevancy.at(ix, iy))
 }
 
-/// Mean relevancy of the known cells within `radius_m` of the cluster's bounding box.
-fn mean_relevancy_near(
+/// The relevancy of the known cells within `radius_m` of the cluster's bounding box, made
+/// one number as `near` says (`ground`: the map's background, for [`NearRelevancy::Excess`]).
+fn relevancy_near(
     cluster: &FrontierCluster,
     map: &SemanticMap,
     relevancy: &RelevancyGrid,
     radius_m: f32,
+    near: NearRelevancy,
+    ground: f32,
 ) -> f32 {
     let g = map.geometry();
     let r = (radius_m / g.cell_size).ceil() as u32;
@@ -205,16 +251,26 @@ fn mean_relevancy_near(
     let (x0, y0) = (b.min_x.saturating_sub(r), b.min_y.saturating_sub(r));
     let x1 = (b.max_x + r).min(g.width - 1);
     let y1 = (b.max_y + r).min(g.height - 1);
-    let (mut sum, mut n) = (0.0f32, 0u32);
+    let above = (1.0 - ground).max(f32::EPSILON);
+    let (mut sum, mut max, mut n) = (0.0f32, 0.0f32, 0u32);
     for y in y0..=y1 {
         for x in x0..=x1 {
             if map.is_known(x, y) {
-                sum += relevancy.at(x, y);
+                let r = relevancy.at(x, y);
+                sum += match near {
+                    NearRelevancy::Excess => (r - ground).max(0.0) / above,
+                    NearRelevancy::Mean | NearRelevancy::Max => r,
+                };
+                max = max.max(r);
                 n += 1;
             }
         }
     }
-    if n == 0 { 0.0 } else { sum / n as f32 }
+    match (n, near) {
+        (0, _) => 0.0,
+        (_, NearRelevancy::Max) => max,
+        _ => sum / n as f32,
+    }
 }
 
 impl Planner for GainPlanner {
@@ -230,6 +286,7 @@ impl Planner for GainPlanner {
         self.target = None;
         self.visited.clear();
         self.spent_relevancy = 0.0;
+        self.heading = None;
     }
 
     fn plan_local(&mut self, input: &PlannerInput<'_>) -> Result<LocalPlan, Error> {
@@ -247,11 +304,12 @@ impl Planner for GainPlanner {
                 Some(Target::Peak(at)) if distance(at, peak.0) < p.visited_radius_m => {
                     LocalPlan::Keep
                 }
-                _ => self.route_to(Target::Peak(peak.0)),
+                _ => self.route_to(input.vehicle_m, Target::Peak(peak.0)),
             });
         }
         let clusters: Vec<&FrontierCluster> = candidate_clusters(input, p.min_distance_m).collect();
-        let Some((best, best_score)) = self.best_frontier(input, &clusters) else {
+        let ground = self.ground(input);
+        let Some((best, best_score)) = self.best_frontier(input, &clusters, ground) else {
             self.target = None;
             return Ok(LocalPlan::Exhausted(
                 "no frontier with unknown ground beyond it and no relevant place left".to_owned(),
@@ -260,11 +318,11 @@ impl Planner for GainPlanner {
         if let Some(Target::Frontier(at)) = self.target
             && !input.route_done
             && let Some(current) = same_cluster(&clusters, at, p.track_radius_m)
-            && best_score <= p.switch_ratio * self.frontier_score(input, current)
+            && best_score <= p.switch_ratio * self.frontier_score(input, current, ground)
         {
             return Ok(LocalPlan::Keep);
         }
-        Ok(self.route_to(Target::Frontier(best.centroid_m)))
+        Ok(self.route_to(input.vehicle_m, Target::Frontier(best.centroid_m)))
     }
 }
 

@@ -57,9 +57,11 @@ fn planner() -> GainPlanner {
         peak_margin: 3.0,
         relevancy_weight: 4.0,
         near_radius_m: 10.0,
+        near: crate::config::NearRelevancy::Mean,
         slack_m: 10.0,
         switch_ratio: 1.3,
         visited_radius_m: 10.0,
+        turn_weight: 0.0,
         min_distance_m: 2.0,
         track_radius_m: 5.0,
         uses_language: true,
@@ -323,4 +325,37 @@ fn after_a_look_alike_only_a_more_relevant_place_stands_out() {
     // Without the first look-alike spent, the as-relevant car is still a peak.
     p.reset();
     assert_within_a_cell(plan_on(&mut p, &scene, [29.0, 11.0], false), [30.5, 10.5]);
+}
+
+#[test]
+fn with_a_turn_weight_a_frontier_ahead_beats_a_nearer_one_behind() {
+    // Known: the band 30 <= x < 70; frontiers at both edges. The vehicle first sees only the
+    // western one and heads west, then both, the eastern one a little nearer.
+    let map = map_known(|x, _| (30..70).contains(&x));
+    let rel = relevancy(&map, |_, _| 0.1);
+    let (west, east) = (cluster(1, 30, 48), cluster(2, 69, 48));
+    let next_after_heading_west = |turn_weight: f32| {
+        let mut p = GainPlanner::new(GainParams {
+            turn_weight,
+            ..planner().params
+        });
+        let first = first_waypoint(
+            p.plan_local(&input(
+                &map,
+                &rel,
+                std::slice::from_ref(&west),
+                [60.0, 50.5],
+                false,
+            ))
+            .unwrap(),
+        );
+        assert_eq!(first, west.centroid_m);
+        let both = [west.clone(), east.clone()];
+        first_waypoint(
+            p.plan_local(&input(&map, &rel, &both, [51.0, 50.5], true))
+                .unwrap(),
+        )
+    };
+    assert_eq!(next_after_heading_west(0.0), east.centroid_m);
+    assert_eq!(next_after_heading_west(3.0), west.centroid_m);
 }
