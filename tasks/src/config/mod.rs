@@ -40,7 +40,7 @@ pub use perception::{
     MINILM_MODEL_SHA256, MINILM_TOKENIZER_SHA256, PerceptionConfig, RelevancyConfig,
     TextEncoderConfig,
 };
-pub use planner::{NearRelevancy, PLANNERS, PlannerConfig};
+pub use planner::{PLANNERS, PlannerConfig};
 pub use recorder::RecorderConfig;
 pub use ros2::{Ros2CameraConfig, Ros2Config, Ros2Topics};
 pub use runtime::{DemoConfig, DemoTask, RuntimeSection, SystemQueues, SystemTasks};

@@ -2,20 +2,6 @@ use serde::{Deserialize, Serialize};
 
 use super::check::{Checker, Validate};
 
-/// How the gain planner reads the relevancy of the known cells near a frontier.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum NearRelevancy {
-    /// Their mean.
-    #[default]
-    Mean,
-    /// The most relevant one.
-    Max,
-    /// Their mean excess over the known cells' 90th percentile, as a share of what lies
-    /// above it (0 for the mapped ground, whatever the task's phrasing does to the cosines).
-    Excess,
-}
-
 /// HALO's hierarchical planner (REFERENCE.md) and the ATSP solver under it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -75,8 +61,6 @@ pub struct PlannerConfig {
     pub gain_relevancy_weight: f64,
     /// Gain planner: known cells this close to a frontier make its nearby relevancy.
     pub gain_near_radius_m: f64,
-    /// Gain planner: how the known cells near a frontier make its nearby relevancy.
-    pub gain_near_relevancy: NearRelevancy,
     /// Gain planner: added to every distance (a frontier beside the vehicle is not worth
     /// infinitely more).
     pub gain_slack_m: f64,
@@ -117,7 +101,6 @@ impl Default for PlannerConfig {
             gain_peak_margin: 2.0,
             gain_relevancy_weight: 4.0,
             gain_near_radius_m: 10.0,
-            gain_near_relevancy: NearRelevancy::Mean,
             gain_slack_m: 10.0,
             gain_switch_ratio: 1.3,
             gain_visited_radius_m: 10.0,

@@ -34,7 +34,6 @@ use super::tour::{candidate_clusters, same_cluster};
 use super::view::unknown_within;
 use super::{LocalPlan, Planner, PlannerInput, Route};
 use crate::Error;
-use crate::config::NearRelevancy;
 use crate::mapping::{FrontierCluster, RelevancyGrid, SemanticMap};
 
 /// The planner's knobs (`planner.gain_*` in the config).
@@ -53,10 +52,8 @@ pub struct GainParams {
     pub peak_margin: f32,
     /// How much nearby relevancy multiplies a frontier's gain.
     pub relevancy_weight: f32,
-    /// Known cells this close to a frontier's cells make its nearby relevancy.
+    /// Known cells this close to a frontier's cells make its nearby relevancy (their mean).
     pub near_radius_m: f32,
-    /// How those cells make it.
-    pub near: NearRelevancy,
     /// Added to every distance: a frontier next to the vehicle is not worth infinitely more.
     pub slack_m: f32,
     /// Another target must score this many times the current one's to take over.
@@ -156,21 +153,14 @@ impl GainPlanner {
         }
     }
 
-    fn frontier_score(
-        &self,
-        input: &PlannerInput<'_>,
-        cluster: &FrontierCluster,
-        ground: Option<f32>,
-    ) -> f32 {
+    fn frontier_score(&self, input: &PlannerInput<'_>, cluster: &FrontierCluster) -> f32 {
         let gain = unknown_within(input.map, cluster.centroid_m, self.params.view_radius_m);
         let near = if self.params.uses_language {
-            relevancy_near(
+            mean_relevancy_near(
                 cluster,
                 input.map,
                 input.relevancy,
                 self.params.near_radius_m,
-                self.params.near,
-                ground.unwrap_or(0.0),
             )
         } else {
             0.0
@@ -180,22 +170,14 @@ impl GainPlanner {
             / (1.0 + self.params.turn_weight * self.turn(input.vehicle_m, cluster.centroid_m))
     }
 
-    /// The known cells' background relevancy, where the frontiers' score reads it.
-    fn ground(&mut self, input: &PlannerInput<'_>) -> Option<f32> {
-        (self.params.uses_language && self.params.near == NearRelevancy::Excess)
-            .then(|| known_relevancy_quantile(input, BACKGROUND_QUANTILE, &mut self.scratch))
-            .flatten()
-    }
-
     fn best_frontier<'a>(
         &self,
         input: &PlannerInput<'_>,
         clusters: &[&'a FrontierCluster],
-        ground: Option<f32>,
     ) -> Option<(&'a FrontierCluster, f32)> {
         clusters
             .iter()
-            .map(|c| (*c, self.frontier_score(input, c, ground)))
+            .map(|c| (*c, self.frontier_score(input, c)))
             .filter(|(_, s)| *s > 0.0)
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.id.cmp(&a.0.id)))
     }
@@ -235,15 +217,12 @@ fn relevancy_at(input: &PlannerInput<'_>, at: [f32; 2]) -> f32 {
         .map_or(0.0, |(ix, iy)| input.relevancy.at(ix, iy))
 }
 
-/// The relevancy of the known cells within `radius_m` of the cluster's bounding box, made
-/// one number as `near` says (`ground`: the map's background, for [`NearRelevancy::Excess`]).
-fn relevancy_near(
+/// Mean relevancy of the known cells within `radius_m` of the cluster's bounding box.
+fn mean_relevancy_near(
     cluster: &FrontierCluster,
     map: &SemanticMap,
     relevancy: &RelevancyGrid,
     radius_m: f32,
-    near: NearRelevancy,
-    ground: f32,
 ) -> f32 {
     let g = map.geometry();
     let r = (radius_m / g.cell_size).ceil() as u32;
@@ -251,26 +230,16 @@ fn relevancy_near(
     let (x0, y0) = (b.min_x.saturating_sub(r), b.min_y.saturating_sub(r));
     let x1 = (b.max_x + r).min(g.width - 1);
     let y1 = (b.max_y + r).min(g.height - 1);
-    let above = (1.0 - ground).max(f32::EPSILON);
-    let (mut sum, mut max, mut n) = (0.0f32, 0.0f32, 0u32);
+    let (mut sum, mut n) = (0.0f32, 0u32);
     for y in y0..=y1 {
         for x in x0..=x1 {
             if map.is_known(x, y) {
-                let r = relevancy.at(x, y);
-                sum += match near {
-                    NearRelevancy::Excess => (r - ground).max(0.0) / above,
-                    NearRelevancy::Mean | NearRelevancy::Max => r,
-                };
-                max = max.max(r);
+                sum += relevancy.at(x, y);
                 n += 1;
             }
         }
     }
-    match (n, near) {
-        (0, _) => 0.0,
-        (_, NearRelevancy::Max) => max,
-        _ => sum / n as f32,
-    }
+    if n == 0 { 0.0 } else { sum / n as f32 }
 }
 
 impl Planner for GainPlanner {
@@ -308,8 +277,7 @@ impl Planner for GainPlanner {
             });
         }
         let clusters: Vec<&FrontierCluster> = candidate_clusters(input, p.min_distance_m).collect();
-        let ground = self.ground(input);
-        let Some((best, best_score)) = self.best_frontier(input, &clusters, ground) else {
+        let Some((best, best_score)) = self.best_frontier(input, &clusters) else {
             self.target = None;
             return Ok(LocalPlan::Exhausted(
                 "no frontier with unknown ground beyond it and no relevant place left".to_owned(),
@@ -318,7 +286,7 @@ impl Planner for GainPlanner {
         if let Some(Target::Frontier(at)) = self.target
             && !input.route_done
             && let Some(current) = same_cluster(&clusters, at, p.track_radius_m)
-            && best_score <= p.switch_ratio * self.frontier_score(input, current, ground)
+            && best_score <= p.switch_ratio * self.frontier_score(input, current)
         {
             return Ok(LocalPlan::Keep);
         }

@@ -57,7 +57,6 @@ fn planner() -> GainPlanner {
         peak_margin: 3.0,
         relevancy_weight: 4.0,
         near_radius_m: 10.0,
-        near: crate::config::NearRelevancy::Mean,
         slack_m: 10.0,
         switch_ratio: 1.3,
         visited_radius_m: 10.0,

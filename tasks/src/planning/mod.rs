@@ -101,7 +101,6 @@ pub fn planner_by_name(config: &HaloConfig) -> Result<Box<dyn Planner>, Error> {
             peak_margin: p.gain_peak_margin as f32,
             relevancy_weight: p.gain_relevancy_weight as f32,
             near_radius_m: p.gain_near_radius_m as f32,
-            near: p.gain_near_relevancy,
             slack_m: p.gain_slack_m as f32,
             switch_ratio: p.gain_switch_ratio as f32,
             visited_radius_m: p.gain_visited_radius_m as f32,
