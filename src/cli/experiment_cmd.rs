@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex};
 
 use anyhow::Context;
 use halo_runtime::Stopwatch;
-use halo_sim::config::SimSetup;
+use halo_sim::config::{MAX_LANDMARK_SETS, SimSetup};
 use halo_sim::experiment::{
     Event, ExperimentMission, RunRecord, RunSpec, RunStore, Seeds, Shard, Summary, execute,
     passes_md, plan_runs, tally_passes, write_cr_bars, write_runs_jsonl, write_table_csv,
@@ -95,6 +95,11 @@ pub struct Table2Args {
     /// side too; the missions are named with the size (`polycity-easy-1000m`).
     #[arg(long)]
     pub world_size_m: Option<f32>,
+    /// Every world with this many of the paper's landmark sets (its goals among them) instead
+    /// of one per paper-sized area; the missions are named with it (`-1000m-1set`). With
+    /// `--world-size-m 1000`, 1 puts the paper's goals in 13 to 16 times its area.
+    #[arg(long)]
+    pub landmark_sets: Option<u32>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -174,15 +179,31 @@ fn missions(args: &Table2Args) -> anyhow::Result<Vec<ExperimentMission>> {
                     (&format!("mission {} (entry)", m.name), &m.overrides),
                 ],
             )?;
-            let Some(size_m) = args.world_size_m else {
-                return Ok(ExperimentMission {
+            let mission = match args.world_size_m {
+                Some(size_m) => sized(m.name, config, size_m)?,
+                None => ExperimentMission {
                     name: m.name,
                     config,
-                });
+                },
             };
-            sized(m.name, config, size_m)
+            match args.landmark_sets {
+                Some(sets) => with_sets(mission, sets),
+                None => Ok(mission),
+            }
         })
         .collect()
+}
+
+/// A mission in a world with `sets` of the landmarks.
+fn with_sets(mut mission: ExperimentMission, sets: u32) -> anyhow::Result<ExperimentMission> {
+    anyhow::ensure!(
+        (1..=MAX_LANDMARK_SETS).contains(&sets),
+        "--landmark-sets {sets}: expected 1..={MAX_LANDMARK_SETS}"
+    );
+    mission.config.sim.landmark_sets = Some(sets);
+    let plural = if sets == 1 { "" } else { "s" };
+    mission.name = format!("{}-{sets}set{plural}", mission.name);
+    Ok(mission)
 }
 
 /// A mission in a world `size_m` square.
@@ -474,6 +495,37 @@ impl Progress {
     fn finish(&self) {
         if let Some(bar) = &self.bar {
             bar.finish();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn forest_easy() -> ExperimentMission {
+        let mut config = SimSetup::default();
+        config.sim.world = "forest".to_owned();
+        ExperimentMission {
+            name: "forest-easy".to_owned(),
+            config,
+        }
+    }
+
+    #[test]
+    fn landmark_sets_name_the_mission_and_reach_its_world() {
+        let sized = sized("forest-easy".to_owned(), forest_easy().config, 1000.0).unwrap();
+        let sparse = with_sets(sized, 1).unwrap();
+        assert_eq!(sparse.name, "forest-easy-1000m-1set");
+        assert_eq!(sparse.config.sim.landmark_sets, Some(1));
+        assert_eq!(
+            with_sets(forest_easy(), 4).unwrap().name,
+            "forest-easy-4sets"
+        );
+        for bad in [0, 65] {
+            let err = with_sets(forest_easy(), bad).unwrap_err().to_string();
+            assert!(err.contains("--landmark-sets"), "{err}");
         }
     }
 }

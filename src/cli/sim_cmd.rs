@@ -75,6 +75,10 @@ pub struct RunArgs {
     /// world has its landmarks in proportion to its area.
     #[arg(long)]
     pub world_size_m: Option<f32>,
+    /// How many of the paper's landmark sets the world holds (`sim.landmark_sets`; default one
+    /// per paper-sized area): 1 in a large world spreads the paper's goals over all of it.
+    #[arg(long)]
+    pub landmark_sets: Option<u32>,
     /// Mission time limit, seconds of simulated time.
     #[arg(long)]
     pub time_limit: Option<f64>,
@@ -161,6 +165,9 @@ fn flags_toml(args: &RunArgs) -> anyhow::Result<String> {
     }
     if let Some(size) = args.world_size_m {
         sim += &format!("world_size_m = {size:?}\n");
+    }
+    if let Some(sets) = args.landmark_sets {
+        sim += &format!("landmark_sets = {sets}\n");
     }
     let mut out = String::new();
     if !sim.is_empty() {

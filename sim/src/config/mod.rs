@@ -20,6 +20,9 @@ pub struct SimConfig {
     /// The world's side, metres; `None` = the paper's (PolyCity 280, Forest 250). Its
     /// landmarks scale with the area.
     pub world_size_m: Option<f32>,
+    /// How many of the paper's landmark sets the world holds (its goals among them); `None` =
+    /// one per paper-sized area. Fewer in a large world spread the same goals thinner.
+    pub landmark_sets: Option<u32>,
     pub seed: u64,
     /// Where the vehicle starts, in world metres (x east, y north); `None` = the world's default.
     pub start_xy_m: Option<[f64; 2]>,
@@ -37,6 +40,7 @@ impl Default for SimConfig {
         Self {
             world: "polycity".to_owned(),
             world_size_m: None,
+            landmark_sets: None,
             seed: 0,
             start_xy_m: None,
             // Penn Park, Philadelphia (beside GRASP), at ground level.
@@ -50,6 +54,9 @@ impl Default for SimConfig {
 }
 
 pub const WORLDS: [&str; 2] = ["polycity", "forest"];
+
+/// A 2 km PolyCity holds about 51 sets by area; more than that has no room in any world.
+pub const MAX_LANDMARK_SETS: u32 = 64;
 
 impl SimConfig {
     /// The side of the world this config flies in.
@@ -76,6 +83,14 @@ impl Validate for SimConfig {
                     crate::world::MIN_SIZE_M,
                     crate::world::MAX_SIZE_M
                 ),
+            );
+        }
+        if let Some(sets) = self.landmark_sets
+            && !(1..=MAX_LANDMARK_SETS).contains(&sets)
+        {
+            check.fail(
+                "landmark_sets",
+                format!("expected 1..={MAX_LANDMARK_SETS}, got {sets}"),
             );
         }
         if let Some([x, y]) = self.start_xy_m
@@ -250,5 +265,20 @@ mod tests {
         let ok =
             SimSetup::from_layers(&[("o.toml", "[sim]\norigin_wgs84 = [39.95, -75.19, 10.0]\n")]);
         assert!(ok.is_ok(), "{ok:?}");
+    }
+
+    #[test]
+    fn landmark_sets_outside_their_range_are_refused_by_key() {
+        for sets in [0, 65] {
+            let toml = format!("[sim]\nlandmark_sets = {sets}\n");
+            let Err(e) = SimSetup::from_layers(&[("s.toml", &toml)]) else {
+                panic!("{sets} accepted");
+            };
+            assert_eq!(e.problems.len(), 1, "{sets}: {:?}", e.problems);
+            assert_eq!(e.problems[0].key, "sim.landmark_sets");
+            assert!(e.problems[0].message.contains("1..=64"), "{:?}", e.problems);
+        }
+        let ok = SimSetup::from_layers(&[("s.toml", "[sim]\nlandmark_sets = 1\n")]);
+        assert_eq!(ok.map(|s| s.sim.landmark_sets).ok(), Some(Some(1)));
     }
 }

@@ -52,6 +52,8 @@ pub struct RunSpec {
     pub planner: String,
     /// The world's side when not the paper's.
     pub world_size_m: Option<f32>,
+    /// The world's landmark sets when not one per paper-sized area.
+    pub landmark_sets: Option<u32>,
 }
 
 impl RunSpec {
@@ -92,7 +94,10 @@ pub fn plan_runs(
         let goals = mission.tasks.first().map_or(&[][..], |t| &t.goals[..]);
         let mut points = Vec::new();
         for seed in seeds.range() {
-            let world = World::generate_sized(kind, seed, m.config.sim.size_m(kind))?;
+            let world = World::from_config(&crate::config::SimConfig {
+                seed,
+                ..m.config.sim.clone()
+            })?;
             let clear = clear_starts(&world, fixed, goals, mission.goal_radius_m)
                 .map_err(|e| SimError::Config(format!("mission {}: {e}", m.name)))?;
             points.push(clear);
@@ -111,6 +116,7 @@ pub fn plan_runs(
                         start_xy_m,
                         planner: planner.clone(),
                         world_size_m: m.config.sim.world_size_m,
+                        landmark_sets: m.config.sim.landmark_sets,
                     });
                 }
             }

@@ -43,8 +43,9 @@ pub fn tally_passes(
         ClassId::from_name(class).ok_or_else(|| SimError::UnknownClass(class.clone()))?;
     }
     let mut tallies: Vec<PassTally> = Vec::new();
-    // Per record: its tally and its world (name, seed, size).
-    let mut jobs: Vec<(usize, (String, u64, u32), WorldKind)> = Vec::new();
+    // Per record: its tally and its world (name, seed, size, landmark sets).
+    type WorldKey = (String, u64, u32, Option<u32>);
+    let mut jobs: Vec<(usize, WorldKey, WorldKind)> = Vec::new();
     for record in records {
         if record.trajectory_m.is_empty() && record.travelled_m > 0.0 {
             return Err(SimError::Config(format!(
@@ -72,7 +73,12 @@ pub fn tally_passes(
         };
         jobs.push((
             at,
-            (record.world.clone(), record.seed, size_m.to_bits()),
+            (
+                record.world.clone(),
+                record.seed,
+                size_m.to_bits(),
+                record.landmark_sets,
+            ),
             kind,
         ));
     }
@@ -80,8 +86,9 @@ pub fn tally_passes(
     let mut order: Vec<usize> = (0..records.len()).collect();
     order.sort_by(|a, b| jobs[*a].1.cmp(&jobs[*b].1));
     for same_world in order.chunk_by(|a, b| jobs[*a].1 == jobs[*b].1) {
-        let (_, (_, seed, size_bits), kind) = &jobs[same_world[0]];
-        let world = World::generate_sized(*kind, *seed, f32::from_bits(*size_bits))?;
+        let (_, (_, seed, size_bits, sets), kind) = &jobs[same_world[0]];
+        let sets = sets.map(|n| n as usize);
+        let world = World::generate_with(*kind, *seed, f32::from_bits(*size_bits), sets)?;
         for &k in same_world {
             let record = records[k];
             let tally = &mut tallies[jobs[k].0];

@@ -36,6 +36,9 @@ pub struct RunRecord {
     /// The world's side when not the paper's (absent in older records: the paper's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub world_size_m: Option<f32>,
+    /// The world's landmark sets when not one per paper-sized area (absent: by area).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub landmark_sets: Option<u32>,
     pub success: bool,
     /// Mean CR over the mission's tasks (a failed task counts 0), as the paper scores it.
     pub mean_cr: f64,
@@ -64,6 +67,7 @@ impl RunRecord {
             start_xy_m: spec.start_xy_m,
             planner: spec.planner.clone(),
             world_size_m: spec.world_size_m,
+            landmark_sets: spec.landmark_sets,
             success: result.success,
             mean_cr: result.mean_cr,
             time_s: result.tasks.iter().map(|t| t.sim_time_s).sum(),

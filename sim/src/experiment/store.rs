@@ -104,6 +104,7 @@ pub(crate) mod tests_support {
             start_xy_m: [1.0, 2.0],
             planner: "halo".to_owned(),
             world_size_m: None,
+            landmark_sets: None,
             success: true,
             mean_cr: 0.5,
             time_s: 100.0,

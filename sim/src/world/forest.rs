@@ -12,7 +12,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::raster::{Blob, Paint, Raster, distance_to_polyline, segment_intersection, value_noise};
-use super::{Generated, Ids, TEXEL_M, class};
+use super::{Generated, Ids, TEXEL_M, WorldKind, class};
 use crate::SimError;
 
 /// The paper's size.
@@ -47,11 +47,23 @@ fn outside_all(p: Vec2, lakes: &[Blob]) -> f32 {
         .fold(f32::INFINITY, f32::min)
 }
 
-pub(super) fn generate(seed: u64, size_m: f32) -> Result<Generated, SimError> {
+/// A forest `size_m` square with `landmark_sets` of the lakes, houses and clearings (`None`:
+/// one per paper-sized area) and rivers and trail pairs in bands across it (one per paper's
+/// side, or the square root of the sets given, so a sparse forest has as few crossings).
+pub(super) fn generate(
+    seed: u64,
+    size_m: f32,
+    landmark_sets: Option<usize>,
+) -> Result<Generated, SimError> {
     let n = (size_m / TEXEL_M) as usize;
-    // Rivers and trail pairs per band across the world; lakes, houses and the rest per area.
-    let bands = ((size_m / NATIVE_SIZE_M).round() as usize).max(1);
-    let sets = ((size_m / NATIVE_SIZE_M).powi(2).round() as usize).max(1);
+    let side_bands = ((size_m / NATIVE_SIZE_M).round() as usize).max(1);
+    let sets = landmark_sets.unwrap_or_else(|| super::area_sets(WorldKind::Forest, size_m));
+    let bands = match landmark_sets {
+        // Not sqrt(area sets) by default: its rounding differs from the side's at some sizes,
+        // and the default worlds stay as they were generated before the option.
+        None => side_bands,
+        Some(s) => ((s as f32).sqrt().round() as usize).clamp(1, side_bands),
+    };
     let canopy = Paint {
         class: class("forest_canopy"),
         instance: 0,

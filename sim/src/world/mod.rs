@@ -156,14 +156,32 @@ impl World {
     /// [`World::generate`] at another size: `size_m` square, its landmarks scaled with the area
     /// (the paper's size gives the same world as [`World::generate`]).
     pub fn generate_sized(kind: WorldKind, seed: u64, size_m: f32) -> Result<World, SimError> {
+        Self::generate_with(kind, seed, size_m, None)
+    }
+
+    /// [`World::generate_sized`] with `landmark_sets` of the paper's landmarks instead of one
+    /// per paper-sized area (`None`). One set in a 1 km world puts the paper's goals in 13 to
+    /// 16 times its area: the world where a blind sweep's cost grows with the area.
+    pub fn generate_with(
+        kind: WorldKind,
+        seed: u64,
+        size_m: f32,
+        landmark_sets: Option<usize>,
+    ) -> Result<World, SimError> {
         if !(MIN_SIZE_M..=MAX_SIZE_M).contains(&size_m) {
             return Err(SimError::Config(format!(
                 "sim.world_size_m: {size_m} m is outside {MIN_SIZE_M}..={MAX_SIZE_M} m"
             )));
         }
+        if landmark_sets == Some(0) {
+            return Err(SimError::Config(
+                "sim.landmark_sets: expected at least 1, got 0".to_owned(),
+            ));
+        }
+        let sets = landmark_sets.unwrap_or_else(|| area_sets(kind, size_m));
         let generated = match kind {
-            WorldKind::PolyCity => polycity::generate(seed, size_m)?,
-            WorldKind::Forest => forest::generate(seed, size_m)?,
+            WorldKind::PolyCity => polycity::generate(seed, size_m, sets)?,
+            WorldKind::Forest => forest::generate(seed, size_m, landmark_sets)?,
         };
         Ok(Self::from_parts(kind, seed, generated))
     }
@@ -173,10 +191,16 @@ impl World {
         Self::generate(name.parse()?, seed)
     }
 
-    /// The world that `sim.world`, `sim.seed` and `sim.world_size_m` name.
+    /// The world that `sim.world`, `sim.seed`, `sim.world_size_m` and `sim.landmark_sets`
+    /// name.
     pub fn from_config(config: &crate::config::SimConfig) -> Result<World, SimError> {
         let kind: WorldKind = config.world.parse()?;
-        Self::generate_sized(kind, config.seed, config.size_m(kind))
+        Self::generate_with(
+            kind,
+            config.seed,
+            config.size_m(kind),
+            config.landmark_sets.map(|n| n as usize),
+        )
     }
 
     fn from_parts(kind: WorldKind, seed: u64, generated: Generated) -> World {
@@ -330,6 +354,12 @@ impl World {
     pub(crate) fn raster(&self) -> &Raster {
         &self.raster
     }
+}
+
+/// Landmark sets in a world `size_m` square by default: one per paper-sized area, at least
+/// one, so a goal's density stays the paper's.
+pub fn area_sets(kind: WorldKind, size_m: f32) -> usize {
+    ((size_m / kind.native_size_m()).powi(2).round() as usize).max(1)
 }
 
 /// What a generator hands back.

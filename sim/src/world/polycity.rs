@@ -68,11 +68,11 @@ struct City {
     size_m: f32,
 }
 
-/// A city `size_m` square. At the paper's size it has one of each landmark; a larger city has
-/// one set per paper-sized area (rounded), so a goal's density stays the paper's.
-pub(super) fn generate(seed: u64, size_m: f32) -> Result<Generated, SimError> {
+/// A city `size_m` square with `sets` of the landmarks (a stadium, a park of each kind, a
+/// parking lot, a pool, a construction site, an accident, a roadblock, 2 to 4 blue cars);
+/// blocks left over hold buildings.
+pub(super) fn generate(seed: u64, size_m: f32, sets: usize) -> Result<Generated, SimError> {
     let n = (size_m / TEXEL_M) as usize;
-    let sets = landmark_sets(size_m);
     let grass = Paint {
         class: class("grass"),
         instance: 0,
@@ -177,11 +177,6 @@ pub(super) fn generate(seed: u64, size_m: f32) -> Result<Generated, SimError> {
         instance_classes: ids.into_classes(),
         default_start: Vec2::new(xs[0], ys[0]),
     })
-}
-
-/// Landmark sets in a city `size_m` square: one per paper-sized area, at least one.
-pub(super) fn landmark_sets(size_m: f32) -> usize {
-    ((size_m / NATIVE_SIZE_M).powi(2).round() as usize).max(1)
 }
 
 /// Road centrelines along one axis: irregular spacing, a margin to the edges.

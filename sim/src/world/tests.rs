@@ -159,6 +159,36 @@ fn a_larger_world_has_its_landmarks_in_proportion_to_its_area() {
 }
 
 #[test]
+fn a_sparse_world_holds_the_sets_it_is_given_over_its_whole_area() {
+    let count = |w: &World, name: &str| w.instances_of(name).count();
+    let city = World::generate_with(WorldKind::PolyCity, 3, 560.0, Some(1)).expect("generates");
+    assert_eq!(city.bounds().size(), Vec2::splat(560.0));
+    for landmark in ["football_stadium", "pool", "parking_lot", "car_accident"] {
+        assert_eq!(count(&city, landmark), 1, "{landmark}");
+    }
+    assert!((2..=4).contains(&count(&city, "blue_car")));
+    // The blocks that the dense city's other sets take are built over, not left bare.
+    let dense_city = World::generate_sized(WorldKind::PolyCity, 3, 560.0).expect("generates");
+    let roofs = |w: &World| {
+        let building = w.class_id("building").expect("a class");
+        w.classes().iter().filter(|c| **c == building).count()
+    };
+    let (sparse_roofs, dense_roofs) = (roofs(&city), roofs(&dense_city));
+    assert!(sparse_roofs > dense_roofs, "{sparse_roofs} {dense_roofs}");
+    let forest = World::generate_with(WorldKind::Forest, 3, 500.0, Some(1)).expect("generates");
+    assert_eq!(count(&forest, "lake"), 1);
+    assert_eq!(count(&forest, "trail"), 2);
+    assert!((1..=2).contains(&count(&forest, "river")));
+    check_distractors(&city);
+    check_distractors(&forest);
+    // None is the area's sets: the same world as before the option.
+    let dense = World::generate_with(WorldKind::Forest, 3, 500.0, None).expect("generates");
+    let sized = World::generate_sized(WorldKind::Forest, 3, 500.0).expect("generates");
+    assert_eq!(dense.classes(), sized.classes());
+    assert!(World::generate_with(WorldKind::Forest, 3, 500.0, Some(0)).is_err());
+}
+
+#[test]
 fn sizes_outside_the_range_are_refused() {
     assert!(World::generate_sized(WorldKind::PolyCity, 0, 150.0).is_err());
     assert!(World::generate_sized(WorldKind::Forest, 0, 2500.0).is_err());
