@@ -659,7 +659,8 @@ fn fly_replays_a_recorded_sequence_against_the_peer() {
     // fence: the tiny F3DR's depth maps a small patch, and which frames it fused depends on
     // how loaded the machine is (CI ended this way on the cold build's last minutes).
     let tasks = result["tasks"].as_array().unwrap();
-    match result["stop_reason"].as_str().unwrap() {
+    let stop_reason = result["stop_reason"].as_str().unwrap();
+    match stop_reason {
         "replay ended" => assert_eq!(taken + skipped, frames, "{result}"),
         "mission complete" => {
             assert!(taken + skipped < frames, "{result}");
@@ -725,7 +726,7 @@ fn fly_replays_a_recorded_sequence_against_the_peer() {
     }
     assert!(topics["/gps"]["decoded"].as_u64().unwrap() >= 10, "{log}");
     let last_event = topics["/events"]["last"]["message"].as_str().unwrap();
-    assert_eq!(last_event, "run ends: replay ended");
+    assert_eq!(last_event, format!("run ends: {stop_reason}"));
     assert_eq!(
         result["flight_log"]["messages"]["/deadlines"], 1,
         "{result}"
