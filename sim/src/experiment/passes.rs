@@ -87,8 +87,7 @@ pub fn tally_passes(
     order.sort_by(|a, b| jobs[*a].1.cmp(&jobs[*b].1));
     for same_world in order.chunk_by(|a, b| jobs[*a].1 == jobs[*b].1) {
         let (_, (_, seed, size_bits, sets), kind) = &jobs[same_world[0]];
-        let sets = sets.map(|n| n as usize);
-        let world = World::generate_with(*kind, *seed, f32::from_bits(*size_bits), sets)?;
+        let world = World::generate_with(*kind, *seed, f32::from_bits(*size_bits), *sets)?;
         for &k in same_world {
             let record = records[k];
             let tally = &mut tallies[jobs[k].0];

@@ -178,8 +178,7 @@ pub fn write_trajectories(
         let (seed, start) = (first.seed, first.start);
         let kind: WorldKind = first.world.parse()?;
         let size_m = first.world_size_m.unwrap_or_else(|| kind.native_size_m());
-        let sets = first.landmark_sets.map(|n| n as usize);
-        let world = World::generate_with(kind, seed, size_m, sets)?;
+        let world = World::generate_with(kind, seed, size_m, first.landmark_sets)?;
         let mut img = render_map(&world);
         // Large worlds are drawn at most MAX_MAP_PX across, a pixel several texels.
         let (w_texels, _) = world.size_texels();

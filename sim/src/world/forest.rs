@@ -53,11 +53,14 @@ fn outside_all(p: Vec2, lakes: &[Blob]) -> f32 {
 pub(super) fn generate(
     seed: u64,
     size_m: f32,
-    landmark_sets: Option<usize>,
+    landmark_sets: Option<u32>,
 ) -> Result<Generated, SimError> {
     let n = (size_m / TEXEL_M) as usize;
     let side_bands = ((size_m / NATIVE_SIZE_M).round() as usize).max(1);
-    let sets = landmark_sets.unwrap_or_else(|| super::area_sets(WorldKind::Forest, size_m));
+    let sets = landmark_sets.map_or_else(
+        || super::area_sets(WorldKind::Forest, size_m),
+        |n| n as usize,
+    );
     let bands = match landmark_sets {
         // Not sqrt(area sets) by default: its rounding differs from the side's at some sizes,
         // and the default worlds stay as they were generated before the option.

@@ -166,7 +166,7 @@ impl World {
         kind: WorldKind,
         seed: u64,
         size_m: f32,
-        landmark_sets: Option<usize>,
+        landmark_sets: Option<u32>,
     ) -> Result<World, SimError> {
         if !(MIN_SIZE_M..=MAX_SIZE_M).contains(&size_m) {
             return Err(SimError::Config(format!(
@@ -178,7 +178,7 @@ impl World {
                 "sim.landmark_sets: expected at least 1, got 0".to_owned(),
             ));
         }
-        let sets = landmark_sets.unwrap_or_else(|| area_sets(kind, size_m));
+        let sets = landmark_sets.map_or_else(|| area_sets(kind, size_m), |n| n as usize);
         let generated = match kind {
             WorldKind::PolyCity => polycity::generate(seed, size_m, sets)?,
             WorldKind::Forest => forest::generate(seed, size_m, landmark_sets)?,
@@ -195,12 +195,7 @@ impl World {
     /// name.
     pub fn from_config(config: &crate::config::SimConfig) -> Result<World, SimError> {
         let kind: WorldKind = config.world.parse()?;
-        Self::generate_with(
-            kind,
-            config.seed,
-            config.size_m(kind),
-            config.landmark_sets.map(|n| n as usize),
-        )
+        Self::generate_with(kind, config.seed, config.size_m(kind), config.landmark_sets)
     }
 
     fn from_parts(kind: WorldKind, seed: u64, generated: Generated) -> World {
